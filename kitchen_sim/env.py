@@ -1,0 +1,392 @@
+"""KitchenEnv: the discretising adapter that turns a KitchenWorld into the paper's MDP."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from kitchen_sim.actions import ACTIONS, Actions, to_action
+from kitchen_sim.encoding import encode, obs_size
+from kitchen_sim.visibility import HEADING_VECTORS, Percept
+from kitchen_sim.world import KitchenWorld, Outcome, Pose
+
+TARGET_RULES = ("nearest", "goal")
+STATE_VERSION = 1
+
+
+@dataclass(frozen=True)
+class SubGoal:
+    """One step of a task: an interaction action on an object of a type.
+
+    Attributes:
+        action: The interaction action.
+        object_type: The seed object type it must act on.
+    """
+
+    action: Actions
+    object_type: str
+
+    def __str__(self) -> str:
+        """Return ``Action(Type)``."""
+        return f"{self.action.name}({self.object_type})"
+
+
+@dataclass(frozen=True)
+class _Step:
+    """A cached transition: everything `step` returns, plus the world snapshot it leads to."""
+
+    key: tuple[Any, ...]
+    pose: Pose
+    obs: np.ndarray
+    reward: float
+    terminated: bool
+    info: dict[str, Any]
+    snapshot: dict[str, Any] | None
+
+
+_ROTATE = {Actions.RotateLeft: 1, Actions.RotateRight: -1}
+_MOVE_SIGN = {Actions.MoveAhead: (1, 0), Actions.MoveBack: (-1, 0), Actions.MoveRight: (0, -1),
+              Actions.MoveLeft: (0, 1)}
+_CAPABILITY = {Actions.PickupObject: "pickupable", Actions.OpenObject: "openable", Actions.CloseObject: "openable",
+               Actions.ToggleObjectOn: "toggleable", Actions.ToggleObjectOff: "toggleable"}
+_VERB = {Actions.PickupObject: "pick up", Actions.OpenObject: "open", Actions.CloseObject: "close",
+         Actions.ToggleObjectOn: "toggle on", Actions.ToggleObjectOff: "toggle off"}
+
+
+class KitchenEnv(gymnasium.Env):
+    """A mobile robot in a physics-backed kitchen, doing a sequence of interactions.
+
+    ## Description
+    The robot moves on a 0.25 m grid in 90-degree headings. PyBullet answers collisions, visibility
+    ray casts and door swings (see `KitchenWorld`). The task is an ordered list of sub-goals, each an
+    interaction action on an object type, such as OpenObject(Fridge) then PickupObject(Apple).
+
+    ## Action Space
+    `Discrete(12)`, in the order of `Actions`: MoveAhead, MoveBack, MoveRight, MoveLeft, RotateRight,
+    RotateLeft, PickupObject, DropHandObject, OpenObject, CloseObject, ToggleObjectOn, ToggleObjectOff.
+    An interaction acts on the reachable object that fits the action and lies nearest the centre of
+    view (``interaction_target="nearest"``), or, as in the paper's code, on the goal object when it
+    fits and a random fitting object otherwise (``interaction_target="goal"``).
+
+    ## Observation Space
+    ``obs_mode="paper"`` (Algorithm 1), length 255 = 18 types x (1 + 13 properties) + 3:
+
+    | index | meaning | range |
+    |---|---|---|
+    | 14 t | an object of type t (vocabulary order) is visible and reachable | {0, 1} |
+    | 14 t + 1 + p | a visible object of type t has property p (vocabulary order) | {0, 1} |
+    | 252, 253 | agent x, y in metres | room extent |
+    | 254 | camera height z in metres | 1.2 |
+
+    ``obs_mode="goal"`` appends, length 301:
+
+    | index | meaning | range |
+    |---|---|---|
+    | 255-258 | heading one-hot: 0, 90, 180, 270 degrees | {0, 1} |
+    | 259-276 | type of the held object, one-hot (all zero when the hands are empty) | {0, 1} |
+    | 277-282 | current sub-goal's action, one-hot over the six interaction actions | {0, 1} |
+    | 283-300 | current sub-goal's object type, one-hot | {0, 1} |
+
+    `kitchen_sim.encoding.index_table(mode)` lists every index by name.
+
+    ## Rewards
+    Figure 1 of the paper, checked in this order: -1 if the action failed (the state is unchanged);
+    1 if it completed the current sub-goal; 0.5 if an object of the current sub-goal's type is
+    reachable; 0.5 / distance if one is visible; 0 otherwise.
+
+    ## Starting State
+    The kitchen's start pose from its spec, with every object as the spec places it. ``reset`` with
+    ``options={"start": "random"}`` starts from a random reachable cell and heading instead, drawn
+    from the seeded generator.
+
+    ## Episode End
+    Termination when the last sub-goal is completed. Truncation after 100 actions, through
+    ``max_episode_steps=100`` at registration.
+
+    ## Arguments
+    ``scene`` (bundled name, spec path or scene directory), ``obs_mode`` (``paper`` | ``goal``),
+    ``interaction_target`` (``nearest`` | ``goal``), ``fov`` (degrees, 90), ``visibility_distance``
+    (m, 2.0), ``reach_distance`` (m, 1.5), ``cache`` (True), ``task`` (a list of (action, type)
+    pairs overriding the spec's task), ``render_mode`` (None | ``rgb_array``).
+
+    ## Version History
+    * v0: initial release.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+
+    def __init__(
+        self,
+        scene: str | os.PathLike[str] = "grab-apple",
+        *,
+        obs_mode: str = "paper",
+        interaction_target: str = "nearest",
+        fov: float = 90.0,
+        visibility_distance: float = 2.0,
+        reach_distance: float = 1.5,
+        cache: bool = True,
+        task: list[tuple[str, str]] | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if interaction_target not in TARGET_RULES:
+            raise ValueError(f"Unknown interaction_target: {interaction_target!r} (expected one of {TARGET_RULES})")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"Unknown render_mode: {render_mode!r}")
+        self.obs_mode = obs_mode
+        size = obs_size(obs_mode)
+        self.world = KitchenWorld(scene, fov=fov, visibility_distance=visibility_distance,
+                                  reach_distance=reach_distance, cache=cache)
+        self.interaction_target = interaction_target
+        self.cache = cache
+        self.render_mode = render_mode
+        self.config = {"scene": str(scene), "obs_mode": obs_mode, "interaction_target": interaction_target,
+                       "fov": fov, "visibility_distance": visibility_distance, "reach_distance": reach_distance}
+        raw_task = task if task is not None else [(g["action"], g["object"]) for g in self.world.manifest["task"]]
+        self.task: tuple[SubGoal, ...] = tuple(SubGoal(to_action(a), t) for a, t in raw_task)
+        if not self.task:
+            raise ValueError("a task needs at least one sub-goal")
+        for goal in self.task:
+            if not self.world.object_ids(goal.object_type):
+                raise ValueError(f"{self.world.name}: the task needs a {goal.object_type}, and the kitchen has none")
+        self.action_space = spaces.Discrete(len(ACTIONS))
+        outline = np.array(self.world.manifest["outline"], dtype=np.float32)
+        low = np.zeros(size, dtype=np.float32)
+        high = np.ones(size, dtype=np.float32)
+        low[252:255] = (outline[:, 0].min() - 1, outline[:, 1].min() - 1, 0.0)
+        high[252:255] = (outline[:, 0].max() + 1, outline[:, 1].max() + 1, 3.0)
+        self.observation_space = spaces.Box(low, high, dtype=np.float32)
+        self.subgoal = 0
+        self._steps: dict[tuple[Any, ...], _Step] = {}
+        self._obs: dict[tuple[Any, ...], np.ndarray] = {}
+        self._key = self._state_key()
+
+    # -- state ---------------------------------------------------------------------------------
+
+    def _state_key(self) -> tuple[Any, ...]:
+        return (self.world.pose, self.world.signature, self.subgoal)
+
+    def get_state(self) -> dict[str, Any]:
+        """Return a JSON-serialisable snapshot: the world's, plus the task's progress.
+
+        Returns:
+            ``{"version", "world", "subgoal"}``.
+        """
+        return {"version": STATE_VERSION, "world": self.world.get_state(), "subgoal": self.subgoal}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a snapshot from `get_state`; the same observations follow.
+
+        Args:
+            state: The snapshot.
+
+        Raises:
+            ValueError: If the snapshot is from another version or kitchen.
+        """
+        if not isinstance(state, dict) or state.get("version") != STATE_VERSION:
+            raise ValueError(f"unsupported env snapshot version: {state.get('version') if isinstance(state, dict) else state!r}")
+        subgoal = state.get("subgoal")
+        if not isinstance(subgoal, int) or not 0 <= subgoal <= len(self.task):
+            raise ValueError(f"snapshot sub-goal {subgoal!r} does not fit a task of {len(self.task)} sub-goals")
+        self.world.set_state(state["world"])
+        self.subgoal = subgoal
+        self._key = self._state_key()
+
+    @property
+    def current_subgoal(self) -> SubGoal | None:
+        """The sub-goal being worked on, or None when the task is complete."""
+        return self.task[self.subgoal] if self.subgoal < len(self.task) else None
+
+    # -- gymnasium API -------------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        """Start an episode.
+
+        Args:
+            seed: Seeds the generator behind random starts and the ``goal`` target rule.
+            options: ``{"start": "fixed" | "random"}``.
+
+        Returns:
+            The first observation and info.
+        """
+        super().reset(seed=seed)
+        start = (options or {}).get("start", "fixed")
+        if start not in ("fixed", "random"):
+            raise ValueError(f"Unknown start option: {start!r} (expected 'fixed' or 'random')")
+        self.world.reset()
+        if start == "random":
+            cells = sorted(self.world.reachable_cells())
+            i, j = cells[int(self.np_random.integers(len(cells)))]
+            self.world.pose = Pose(i, j, int(self.np_random.integers(4)))
+        self.subgoal = 0
+        self._key = self._state_key()
+        percept = self.world.percept()
+        info = self._info(percept, Outcome(True), None, False)
+        return self._observe(percept).copy(), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Take one action.
+
+        Args:
+            action: An `Actions` member or its index.
+
+        Returns:
+            ``(obs, reward, terminated, truncated, info)``.
+
+        Raises:
+            ValueError: For an unknown action.
+        """
+        try:
+            a = ACTIONS[action] if action >= 0 else to_action(action)
+        except (TypeError, IndexError):
+            a = to_action(action)
+        if self.cache and self.interaction_target == "nearest":
+            hit = self._steps.get((self._key, a))
+            if hit is not None:
+                return self._replay(hit)
+        key = (self._key, a)
+        before = self.world.signature
+        outcome = self._act(a)
+        done = False
+        completed = False
+        goal = self.current_subgoal
+        if outcome.ok and goal is not None and a is goal.action and self._fits_goal(outcome.target, goal):
+            completed = True
+            self.subgoal += 1
+            done = self.subgoal == len(self.task)
+        percept = self.world.percept()
+        reward = self._reward(outcome, completed, percept)
+        info = self._info(percept, outcome, a, completed)
+        obs = self._observe(percept)
+        self._key = self._state_key()
+        if self.cache and self.interaction_target == "nearest":
+            changed = self.world.signature != before
+            self._steps[key] = _Step(self._key, self.world.pose, obs, reward, done, info,
+                                     self.world.get_state() if changed else None)
+        return obs.copy(), reward, done, False, dict(info)
+
+    def _replay(self, hit: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if hit.snapshot is not None:
+            self.world.set_state(hit.snapshot)
+        else:
+            self.world.pose = hit.pose
+        self.subgoal = hit.key[2]
+        self._key = hit.key
+        return hit.obs.copy(), hit.reward, hit.terminated, False, dict(hit.info)
+
+    def _fits_goal(self, target: str | None, goal: SubGoal) -> bool:
+        return target is not None and self.world.objects[target].type == goal.object_type
+
+    def _act(self, a: Actions) -> Outcome:
+        world = self.world
+        if a in _ROTATE:
+            return world.rotate(_ROTATE[a])
+        if a in _MOVE_SIGN:
+            ahead, left = _MOVE_SIGN[a]
+            fx, fy = HEADING_VECTORS[world.pose.heading]
+            return world.move(ahead * fx - left * fy, ahead * fy + left * fx)
+        if a is Actions.DropHandObject:
+            return world.drop()
+        target = self._target(a)
+        if target is None:
+            return Outcome(False, f"nothing reachable to {_VERB[a]}")
+        if a is Actions.PickupObject:
+            return world.pickup(target)
+        if a in (Actions.OpenObject, Actions.CloseObject):
+            return world.set_door(target, a is Actions.OpenObject)
+        return world.toggle(target, a is Actions.ToggleObjectOn)
+
+    def _target(self, a: Actions) -> str | None:
+        world = self.world
+        percept = world.percept()
+        capability = _CAPABILITY[a]
+        reachable = set(percept.reachable)
+        fits = [s for s in percept.visible
+                if s.object_id in reachable and s.object_id != world.held
+                and getattr(world.objects[s.object_id], capability)]
+        if not fits:
+            return None
+        if self.interaction_target == "goal":
+            goal = self.current_subgoal
+            for s in fits:
+                if goal is not None and world.objects[s.object_id].type == goal.object_type:
+                    return s.object_id
+            return fits[int(self.np_random.integers(len(fits)))].object_id
+        return min(fits, key=lambda s: (s.angle, s.distance, s.object_id)).object_id
+
+    def _reward(self, outcome: Outcome, completed: bool, percept: Percept) -> float:
+        if not outcome.ok:
+            return -1.0
+        if completed:
+            return 1.0
+        goal = self.current_subgoal
+        if goal is None:
+            return 0.0
+        ids = set(self.world.object_ids(goal.object_type))
+        if ids & set(percept.reachable):
+            return 0.5
+        distances = [s.distance for s in percept.visible if s.object_id in ids]
+        if distances:
+            return 0.5 / max(min(distances), 1e-6)
+        return 0.0
+
+    def _info(self, percept: Percept, outcome: Outcome, a: Actions | None, completed: bool) -> dict[str, Any]:
+        goal = self.current_subgoal
+        ids = set(self.world.object_ids(goal.object_type)) if goal else set()
+        pose = self.world.pose
+        return {
+            "success": goal is None,
+            "failed": not outcome.ok,
+            "fail_reason": outcome.reason,
+            "action": a.name if a is not None else None,
+            "target": outcome.target,
+            "subgoal_completed": completed,
+            "subgoal": self.subgoal,
+            "goal_visible": any(s.object_id in ids for s in percept.visible),
+            "goal_reachable": bool(ids & set(percept.reachable)),
+            "pose": (pose.i, pose.j, pose.heading),
+            "held": self.world.held,
+            "visible": tuple(s.object_id for s in percept.visible),
+            "reachable": percept.reachable,
+        }
+
+    def _observe(self, percept: Percept) -> np.ndarray:
+        key = self._state_key()
+        if self.cache:
+            hit = self._obs.get(key)
+            if hit is not None:
+                return hit
+        world = self.world
+        reachable = set(percept.reachable)
+        visible = [(world.objects[s.object_id].type, s.object_id in reachable, world.objects[s.object_id].states)
+                   for s in percept.visible]
+        pose = world.pose
+        x, y = world.cell_xy(pose.cell)
+        goal = self.current_subgoal
+        held = world.objects[world.held].type if world.held else None
+        obs = encode(self.obs_mode, visible, (x, y, world.camera.height), pose.heading, held,
+                     (goal.action, goal.object_type) if goal else None)
+        obs.flags.writeable = False
+        if self.cache:
+            self._obs[key] = obs
+        return obs
+
+    def render(self) -> np.ndarray | None:
+        """Return the robot camera's view as an RGB array (``render_mode="rgb_array"``).
+
+        Returns:
+            An (H, W, 3) uint8 image, or None without a render mode.
+        """
+        if self.render_mode != "rgb_array":
+            return None
+        from kitchen_sim.render import camera_frame
+
+        return camera_frame(self.world)
+
+    def close(self) -> None:
+        """Release the physics client."""
+        self.world.close()

@@ -1,0 +1,52 @@
+"""Atomic file writes: a file appears whole or not at all, and nothing is half-overwritten."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+
+def write_bytes_atomically(path: str | os.PathLike[str], data: bytes, *, overwrite: bool = True) -> Path:
+    """Write a file through a temporary sibling and an atomic rename.
+
+    Args:
+        path: The file to write.
+        data: Its content.
+        overwrite: Whether an existing file may be replaced.
+
+    Returns:
+        The path written.
+
+    Raises:
+        FileExistsError: If the file exists and ``overwrite`` is false.
+    """
+    path = Path(path)
+    if not overwrite and path.exists():
+        raise FileExistsError(f"{path} exists (pass --overwrite to replace it)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_text_atomically(path: str | os.PathLike[str], text: str, *, overwrite: bool = True) -> Path:
+    """Write a UTF-8 text file atomically.
+
+    Args:
+        path: The file to write.
+        text: Its content.
+        overwrite: Whether an existing file may be replaced.
+
+    Returns:
+        The path written.
+    """
+    return write_bytes_atomically(path, text.encode("utf-8"), overwrite=overwrite)

@@ -1,0 +1,132 @@
+"""Camera geometry and ray-tested visibility.
+
+An object is visible when one of its sample points lies within the visibility distance of the
+camera, inside the (square) field of view, and a ray from the camera to that point hits the object
+before anything else. Sampling several points means a partly hidden object still counts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: Headings in 90-degree steps: index 0 faces +x (east), 1 faces +y (north), and so on.
+HEADING_VECTORS: tuple[tuple[int, int], ...] = ((1, 0), (0, 1), (-1, 0), (0, -1))
+
+SAMPLE_SPREAD = 0.35
+"""Sample points sit at this fraction of the half-extent from the box centre, inside the object."""
+
+
+@dataclass(frozen=True)
+class Sighting:
+    """One visible object, as the camera sees it.
+
+    Attributes:
+        object_id: The object's id.
+        distance: Metres from the camera to the nearest visible sample point.
+        angle: Radians between the view direction and the direction to the object's centre.
+    """
+
+    object_id: str
+    distance: float
+    angle: float
+
+
+@dataclass(frozen=True)
+class Percept:
+    """What the robot sees from one pose.
+
+    Attributes:
+        visible: Visible objects, sorted by id.
+        reachable: Ids of visible objects within reach, sorted.
+    """
+
+    visible: tuple[Sighting, ...]
+    reachable: tuple[str, ...]
+
+    def distance(self, object_id: str) -> float | None:
+        """Return the distance to a visible object, or None if it is not visible.
+
+        Args:
+            object_id: The object's id.
+
+        Returns:
+            Metres, or None.
+        """
+        for sighting in self.visible:
+            if sighting.object_id == object_id:
+                return sighting.distance
+        return None
+
+
+def sample_points(aabb_min: np.ndarray, aabb_max: np.ndarray) -> np.ndarray:
+    """Return 9 points inside a box: its centre and 8 points towards its corners.
+
+    Args:
+        aabb_min: Lower corner (3,).
+        aabb_max: Upper corner (3,).
+
+    Returns:
+        Points, shape (9, 3).
+    """
+    centre = (aabb_min + aabb_max) / 2
+    half = (aabb_max - aabb_min) / 2 * SAMPLE_SPREAD
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    return np.vstack([centre, centre + signs * half])
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A pinhole camera's placement and limits.
+
+    Attributes:
+        fov_deg: Field of view in degrees, both horizontally and vertically.
+        visibility_distance: Metres.
+        height: Camera height above the floor, metres.
+    """
+
+    fov_deg: float = 90.0
+    visibility_distance: float = 2.0
+    height: float = 1.2
+
+    def in_view(self, eye: np.ndarray, heading: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return which points lie in the field of view and range, and their distances.
+
+        Args:
+            eye: Camera position (3,).
+            heading: Heading index.
+            points: Points (N, 3).
+
+        Returns:
+            A boolean mask (N,) and the distances (N,).
+        """
+        fx, fy = HEADING_VECTORS[heading]
+        d = points - eye
+        forward = d[:, 0] * fx + d[:, 1] * fy
+        lateral = d[:, 1] * fx - d[:, 0] * fy
+        dist = np.sqrt(np.einsum("ij,ij->i", d, d))
+        limit = forward * math.tan(math.radians(self.fov_deg) / 2)
+        mask = (forward > 1e-6) & (np.abs(lateral) <= limit) & (np.abs(d[:, 2]) <= limit)
+        mask &= dist <= self.visibility_distance
+        return mask, dist
+
+    @staticmethod
+    def angle_to(eye: np.ndarray, heading: int, point: np.ndarray) -> float:
+        """Return the angle between the view direction and the direction to a point.
+
+        Args:
+            eye: Camera position (3,).
+            heading: Heading index.
+            point: The point (3,).
+
+        Returns:
+            Radians in [0, pi].
+        """
+        fx, fy = HEADING_VECTORS[heading]
+        d = point - eye
+        norm = float(np.linalg.norm(d))
+        if norm == 0:
+            return 0.0
+        return math.acos(max(-1.0, min(1.0, (d[0] * fx + d[1] * fy) / norm)))

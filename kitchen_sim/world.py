@@ -1,0 +1,677 @@
+"""KitchenWorld: a kitchen loaded into its own headless PyBullet client, answering physics questions.
+
+Every answer comes from PyBullet geometry queries against the kitchen's URDFs: closest-point queries
+for collisions and door swings, `rayTestBatch` for visibility, joint states for doors, and a short
+fixed-step simulation for dropped objects. Answers are cached per grid cell, heading and
+*geometry signature* (door angles, object positions, the held object), so a repeated question costs
+a dictionary look-up, and a changed world never sees a stale answer.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from kitchen_sim.bullet import connect, pybullet
+from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION, OPEN_ANGLE, grid_point
+from kitchen_sim.errors import SceneError
+from kitchen_sim.kitchens import resolve_scene
+from kitchen_sim.paths import assets_dir
+from kitchen_sim.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
+from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
+
+ROBOT_RADIUS = 0.2
+ROBOT_HOVER = 0.005
+"""The base floats this far above the floor, so touching the floor is not a collision."""
+DROP_AHEAD = 0.45
+"""Metres in front of the robot's centre where a dropped object is released."""
+SETTLE_STEPS = 48
+SETTLE_DT = 1.0 / 240.0
+SWING_STEPS = 9
+"""Intermediate door angles checked when a door swings."""
+PARK = (100.0, 100.0, 0.5)
+"""Where held objects wait, far outside any kitchen, out of every query."""
+ROUND = 5
+"""Decimals kept for settled object poses, so snapshots and signatures are exact."""
+
+#: Collision filter groups: rays see static structure and movable things, never the robot.
+GROUP_STATIC, GROUP_MOVABLE, GROUP_ROBOT = 1, 2, 4
+RAY_MASK = GROUP_STATIC | GROUP_MOVABLE
+
+
+class Pose(NamedTuple):
+    """A robot pose: a grid cell and a heading index (0 = +x, 1 = +y, 2 = -x, 3 = -y).
+
+    Attributes:
+        i: Cell index along x.
+        j: Cell index along y.
+        heading: Heading index.
+    """
+
+    i: int
+    j: int
+    heading: int
+
+    @property
+    def cell(self) -> tuple[int, int]:
+        """The grid cell (i, j)."""
+        return (self.i, self.j)
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The result of a world action.
+
+    Attributes:
+        ok: Whether the action succeeded.
+        reason: Why it failed, or "" on success.
+        target: The id of the object acted on, if any.
+    """
+
+    ok: bool
+    reason: str = ""
+    target: str | None = None
+
+
+@dataclass
+class WorldObject:
+    """An object of the seed vocabulary in the world: a piece of furniture, an appliance or a small item.
+
+    Attributes:
+        id: Unique id from the spec.
+        type: Seed object type.
+        uid: PyBullet body id.
+        pickupable: Whether it can be picked up.
+        openable: Whether it has a door joint.
+        toggleable: Whether it can be switched on and off.
+        states: Current value of every property.
+        door_joint: The door's joint index, for openable objects.
+        samples: Current world sample points (9, 3) for visibility.
+        center: Current centre of its bounding box.
+    """
+
+    id: str
+    type: str
+    uid: int
+    pickupable: bool
+    openable: bool
+    toggleable: bool
+    states: dict[str, bool]
+    door_joint: int = -1
+    samples: np.ndarray = field(default_factory=lambda: np.zeros((9, 3)))
+    center: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+class KitchenWorld:
+    """A kitchen in a headless PyBullet client.
+
+    Args:
+        kitchen: A bundled kitchen name, a spec path, or a compiled scene directory.
+        fov: Field of view in degrees.
+        visibility_distance: Metres within which objects can be seen.
+        reach_distance: Metres within which visible objects can be acted on.
+        cache: Whether to cache physics answers (disable to measure the raw cost).
+    """
+
+    def __init__(self, kitchen: str | os.PathLike[str], *, fov: float = 90.0, visibility_distance: float = 2.0,
+                 reach_distance: float = 1.5, cache: bool = True) -> None:
+        if not 0 < fov < 180:
+            raise ValueError(f"fov must lie in (0, 180) degrees, got {fov}")
+        if visibility_distance <= 0 or reach_distance <= 0:
+            raise ValueError("visibility_distance and reach_distance must be positive")
+        self.scene_dir = resolve_scene(kitchen)
+        self.manifest = _read_manifest(self.scene_dir)
+        self.name: str = self.manifest["name"]
+        self.camera = Camera(fov, visibility_distance)
+        self.reach_distance = reach_distance
+        self.cache = cache
+        self._client = connect()
+        self._collide_cache: dict[tuple[Any, ...], bool] = {}
+        self._percept_cache: dict[tuple[Any, ...], Percept] = {}
+        self._reach_cache: dict[int, frozenset[tuple[int, int]]] = {}
+        self._interned: dict[tuple[Any, ...], int] = {}
+        self.objects: dict[str, WorldObject] = {}
+        self._uid_to_object: dict[int, str] = {}
+        self._uid_to_name: dict[int, str] = {}
+        self._load()
+        start = self.manifest["robot"]
+        cell = grid_point(*start["start"])
+        if cell is None:
+            raise SceneError(f"{self.scene_dir / MANIFEST}: robot.start {start['start']} is off the 0.25 m grid")
+        self.start_pose = Pose(cell[0], cell[1], (int(start["heading"]) // 90) % 4)
+        self.pose = self.start_pose
+        self.held: str | None = None
+        self._initial = self.get_state()
+        self._update_signature()
+        self._initial_signature = self._signature
+
+    def _load(self) -> None:
+        c = self._client
+        robot_urdf = assets_dir() / "robot" / "robot.urdf"
+        self.robot = self._load_urdf(robot_urdf, (0.0, 0.0, ROBOT_HOVER), 0.0)
+        pybullet.setCollisionFilterGroupMask(self.robot, -1, GROUP_ROBOT, 0xFF, physicsClientId=c)
+        self.room = self._load_urdf(self.scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0)
+        self._uid_to_name[self.room] = "wall"
+        self._movable: list[str] = []
+        for k, body in enumerate(self.manifest["bodies"]):
+            where = f"{self.scene_dir / MANIFEST}: bodies[{k}]"
+            try:
+                ident, kind, otype = body["id"], body["kind"], body["type"]
+                uid = self._load_urdf(self.scene_dir / body["urdf"], tuple(body["position"]), float(body["yaw"]),
+                                      fixed=not body["pickupable"])
+            except (KeyError, TypeError, ValueError) as exc:
+                raise SceneError(f"{where}: malformed body entry ({exc})") from None
+            self._uid_to_name[uid] = ident
+            if body["pickupable"]:
+                pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
+                pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, 0xFF, physicsClientId=c)
+                self._movable.append(ident)
+            if otype is None:
+                continue
+            if otype not in TYPE_INFO:
+                raise SceneError(f"{where}.type: unknown object type {otype!r}")
+            info = TYPE_INFO[otype]
+            states = {p: p in info.fixed_properties for p in PROPERTIES}
+            for prop, value in body.get("states", {}).items():
+                if prop not in states:
+                    raise SceneError(f"{where}.states.{prop}: unknown property")
+                states[prop] = bool(value)
+            obj = WorldObject(ident, otype, uid, bool(body["pickupable"]), bool(body["openable"]),
+                              bool(body["toggleable"]), states)
+            if obj.openable:
+                obj.door_joint = 0
+                pybullet.setCollisionFilterGroupMask(uid, 0, GROUP_MOVABLE, 0xFF, physicsClientId=c)
+                angle = OPEN_ANGLE if states["isOpen"] else 0.0
+                pybullet.resetJointState(uid, 0, angle, physicsClientId=c)
+            self.objects[ident] = obj
+            self._uid_to_object[uid] = ident
+            del kind
+        self._order = tuple(sorted(self.objects))
+        self._refresh_samples()
+
+    def _load_urdf(self, path: Path, position: tuple[float, ...], yaw_deg: float, fixed: bool = True) -> int:
+        if not path.is_file():
+            raise SceneError(f"{path}: URDF file not found")
+        quat = pybullet.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
+        try:
+            return pybullet.loadURDF(str(path), position, quat, useFixedBase=fixed,
+                                     physicsClientId=self._client)
+        except pybullet.error:
+            raise SceneError(f"{path}: PyBullet cannot load this URDF (malformed XML or missing mesh)") from None
+
+    def close(self) -> None:
+        """Disconnect the physics client."""
+        if self._client >= 0:
+            pybullet.disconnect(physicsClientId=self._client)
+            self._client = -1
+
+    def __del__(self) -> None:
+        try:
+            self.close()
+        except Exception:  # noqa: BLE001 - interpreter shutdown may have torn pybullet down already
+            pass
+
+    @property
+    def client(self) -> int:
+        """The PyBullet client id, for callers that render or probe the scene."""
+        return self._client
+
+    # -- geometry -------------------------------------------------------------------------------
+
+    @staticmethod
+    def cell_xy(cell: tuple[int, int]) -> tuple[float, float]:
+        """Return the world position of a grid cell's centre.
+
+        Args:
+            cell: The (i, j) cell.
+
+        Returns:
+            (x, y) in metres.
+        """
+        return (cell[0] * 0.25, cell[1] * 0.25)
+
+    def eye(self, pose: Pose) -> np.ndarray:
+        """Return the camera position at a pose.
+
+        Args:
+            pose: The pose.
+
+        Returns:
+            (3,) position in metres.
+        """
+        x, y = self.cell_xy(pose.cell)
+        return np.array([x, y, self.camera.height])
+
+    def _place_robot(self, cell: tuple[int, int], heading: int = 0) -> None:
+        x, y = self.cell_xy(cell)
+        quat = pybullet.getQuaternionFromEuler((0.0, 0.0, heading * math.pi / 2))
+        pybullet.resetBasePositionAndOrientation(self.robot, (x, y, ROBOT_HOVER), quat,
+                                                 physicsClientId=self._client)
+
+    def _contacts(self, uid: int, link: int, exclude: set[int]) -> list[int]:
+        """Return the bodies that a body (or one of its links) touches or penetrates."""
+        c = self._client
+        lo, hi = pybullet.getAABB(uid, link, physicsClientId=c)
+        candidates = pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ()
+        hits = []
+        for other in sorted({b for b, _ in candidates} - exclude - {uid}):
+            if pybullet.getClosestPoints(uid, other, 0.0, linkIndexA=link, physicsClientId=c):
+                hits.append(other)
+        return hits
+
+    def collides(self, cell: tuple[int, int]) -> bool:
+        """Return whether the robot's footprint at a cell touches anything.
+
+        Args:
+            cell: The (i, j) cell.
+
+        Returns:
+            True if a closest-point query finds contact with any body.
+        """
+        key = (cell, self._geom_sig)
+        if self.cache:
+            hit = self._collide_cache.get(key)
+            if hit is not None:
+                return hit
+        self._place_robot(cell)
+        result = bool(self._contacts(self.robot, -1, set()))
+        self._place_robot(self.pose.cell, self.pose.heading)
+        if self.cache:
+            self._collide_cache[key] = result
+        return result
+
+    def collides_static(self, cell: tuple[int, int]) -> bool:
+        """Return whether the footprint at a cell touches static structure, ignoring doors and small objects.
+
+        Args:
+            cell: The (i, j) cell.
+
+        Returns:
+            True on contact with a wall, furniture or an openable's body.
+        """
+        c = self._client
+        self._place_robot(cell)
+        lo, hi = pybullet.getAABB(self.robot, -1, physicsClientId=c)
+        candidates = {b for b, _ in pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ()}
+        movable = {self._uid_of(name) for name in self._movable}
+        hit = any(pybullet.getClosestPoints(self.robot, uid, 0.0, linkIndexB=-1, physicsClientId=c)
+                  for uid in sorted(candidates - movable - {self.robot}))
+        self._place_robot(self.pose.cell, self.pose.heading)
+        return hit
+
+    def flood_fill(self, blocked: Callable[[tuple[int, int]], bool]) -> frozenset[tuple[int, int]]:
+        """Return the cells connected to the start cell through cells that are not blocked.
+
+        Args:
+            blocked: Whether a cell is blocked.
+
+        Returns:
+            The connected free cells (empty if the start itself is blocked).
+        """
+        start = self.start_pose.cell
+        seen = {start} if not blocked(start) else set()
+        queue = deque(seen)
+        while queue:
+            i, j = queue.popleft()
+            for di, dj in HEADING_VECTORS:
+                nxt = (i + di, j + dj)
+                if nxt not in seen and not blocked(nxt):
+                    seen.add(nxt)
+                    queue.append(nxt)
+        return frozenset(seen)
+
+    def reachable_cells(self) -> frozenset[tuple[int, int]]:
+        """Return the free cells flood-filled from the start pose, like AI2-THOR's GetReachablePositions.
+
+        Returns:
+            The set of (i, j) cells.
+        """
+        key = self._geom_sig
+        if key not in self._reach_cache:
+            self._reach_cache[key] = self.flood_fill(self.collides)
+        return self._reach_cache[key]
+
+    def percept(self, pose: Pose | None = None) -> Percept:
+        """Return the visible and reachable objects from a pose.
+
+        Args:
+            pose: The pose; the robot's current pose if None.
+
+        Returns:
+            The percept.
+        """
+        pose = pose or self.pose
+        key = (pose, self._geom_sig)
+        if self.cache:
+            hit = self._percept_cache.get(key)
+            if hit is not None:
+                return hit
+        result = self._compute_percept(pose)
+        if self.cache:
+            self._percept_cache[key] = result
+        return result
+
+    def _compute_percept(self, pose: Pose) -> Percept:
+        eye = self.eye(pose)
+        ids = [oid for oid in self._order if oid != self.held]
+        points = np.vstack([self.objects[oid].samples for oid in ids])
+        mask, dist = self.camera.in_view(eye, pose.heading, points)
+        index = np.flatnonzero(mask)
+        best: dict[str, float] = {}
+        if index.size:
+            targets = points[index]
+            ahead = eye + (targets - eye) * (1.0 + 0.02 / dist[index, None])
+            rays = pybullet.rayTestBatch([eye.tolist()] * len(index), ahead.tolist(),
+                                         collisionFilterMask=RAY_MASK, physicsClientId=self._client)
+            for k, ray in zip(index, rays, strict=True):
+                oid = ids[k // 9]
+                if ray[0] == self.objects[oid].uid:
+                    d = float(dist[k])
+                    if d < best.get(oid, math.inf):
+                        best[oid] = d
+        sightings = [Sighting(oid, round(d, 6), round(Camera.angle_to(eye, pose.heading, self.objects[oid].center), 6))
+                     for oid, d in sorted(best.items())]
+        if self.held is not None:
+            sightings.append(Sighting(self.held, 0.0, 0.0))
+            sightings.sort(key=lambda s: s.object_id)
+        reachable = tuple(s.object_id for s in sightings if s.distance <= self.reach_distance)
+        return Percept(tuple(sightings), reachable)
+
+    def _refresh_samples(self) -> None:
+        c = self._client
+        for obj in self.objects.values():
+            lo, hi = pybullet.getAABB(obj.uid, -1, physicsClientId=c)
+            lo_a, hi_a = np.array(lo), np.array(hi)
+            obj.samples = sample_points(lo_a, hi_a)
+            obj.center = (lo_a + hi_a) / 2
+
+    # -- signatures ----------------------------------------------------------------------------
+
+    def _update_signature(self) -> None:
+        c = self._client
+        joints = tuple(round(pybullet.getJointState(o.uid, 0, physicsClientId=c)[0], ROUND)
+                       for o in (self.objects[k] for k in self._order) if o.openable)
+        positions = []
+        for name in self._movable:
+            uid = self._uid_of(name)
+            pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
+            positions.append((tuple(round(v, ROUND) for v in pos), tuple(round(v, ROUND) for v in quat)))
+        self._geom_sig = self._intern("geometry", (joints, self.held, tuple(positions)))
+        self._update_switches()
+
+    def _update_switches(self) -> None:
+        self._state_sig = self._intern("switches", tuple(self.objects[k].states["isToggled"] for k in self._order))
+        self._signature = self._intern("world", (self._geom_sig, self._state_sig))
+
+    def _intern(self, kind: str, value: tuple[Any, ...]) -> int:
+        """Map a (large) signature tuple to a small int, so cache keys hash fast."""
+        return self._interned.setdefault((kind, value), len(self._interned))
+
+    def _uid_of(self, name: str) -> int:
+        if name in self.objects:
+            return self.objects[name].uid
+        return next(uid for uid, n in self._uid_to_name.items() if n == name)
+
+    @property
+    def signature(self) -> int:
+        """The world-state signature: an id for the geometry (doors, object poses, held object) and switch states.
+
+        Equal ids mean equal states, within one world.
+        """
+        return self._signature
+
+    # -- actions -------------------------------------------------------------------------------
+
+    def move(self, di: int, dj: int) -> Outcome:
+        """Move one cell by a world-axis offset, unless the robot would collide there.
+
+        Args:
+            di: Cell offset along x.
+            dj: Cell offset along y.
+
+        Returns:
+            The outcome; on failure the pose is unchanged.
+        """
+        target = (self.pose.i + di, self.pose.j + dj)
+        if self.collides(target):
+            return Outcome(False, "collision")
+        self.pose = Pose(target[0], target[1], self.pose.heading)
+        return Outcome(True)
+
+    def rotate(self, turns: int) -> Outcome:
+        """Turn in place by 90-degree steps (positive is counter-clockwise).
+
+        Args:
+            turns: Number of quarter turns.
+
+        Returns:
+            A successful outcome.
+        """
+        self.pose = Pose(self.pose.i, self.pose.j, (self.pose.heading + turns) % 4)
+        return Outcome(True)
+
+    def pickup(self, object_id: str) -> Outcome:
+        """Pick up a reachable pickupable object with empty hands.
+
+        Args:
+            object_id: The object.
+
+        Returns:
+            The outcome.
+        """
+        obj = self.objects[object_id]
+        if self.held is not None:
+            return Outcome(False, f"hands full (holding {self.held})", object_id)
+        if not obj.pickupable:
+            return Outcome(False, f"{object_id} is not pickupable", object_id)
+        if object_id not in self.percept().reachable:
+            return Outcome(False, f"{object_id} is not reachable", object_id)
+        c = self._client
+        pybullet.resetBasePositionAndOrientation(obj.uid, PARK, (0, 0, 0, 1), physicsClientId=c)
+        pybullet.performCollisionDetection(physicsClientId=c)
+        obj.states["isPickedUp"] = True
+        self.held = object_id
+        self._changed()
+        return Outcome(True, target=object_id)
+
+    def drop(self) -> Outcome:
+        """Release the held object in front of the robot and let it settle.
+
+        The object is placed just above the first surface below the release point, checked for free
+        space, then simulated for a bounded number of fixed time steps.
+
+        Returns:
+            The outcome; it fails when nothing is held or there is no free space in front.
+        """
+        if self.held is None:
+            return Outcome(False, "nothing held")
+        obj = self.objects[self.held]
+        c = self._client
+        fx, fy = HEADING_VECTORS[self.pose.heading]
+        x, y = self.cell_xy(self.pose.cell)
+        tx, ty = x + fx * DROP_AHEAD, y + fy * DROP_AHEAD
+        self._place_robot(self.pose.cell, self.pose.heading)
+        hit = pybullet.rayTestBatch([[tx, ty, self.camera.height]], [[tx, ty, -0.05]], collisionFilterMask=RAY_MASK,
+                                    physicsClientId=c)[0]
+        if hit[0] < 0 or hit[4][2] < 0.7:
+            return Outcome(False, "no free space in front", obj.id)
+        lo, hi = pybullet.getAABB(obj.uid, -1, physicsClientId=c)
+        half = (hi[2] - lo[2]) / 2
+        pybullet.resetBasePositionAndOrientation(obj.uid, (tx, ty, hit[3][2] + half + 0.002), (0, 0, 0, 1),
+                                                 physicsClientId=c)
+        if self._contacts(obj.uid, -1, set()):
+            pybullet.resetBasePositionAndOrientation(obj.uid, PARK, (0, 0, 0, 1), physicsClientId=c)
+            pybullet.performCollisionDetection(physicsClientId=c)
+            return Outcome(False, "no free space in front", obj.id)
+        self._settle(obj.uid)
+        obj.states["isPickedUp"] = False
+        self.held = None
+        self._changed()
+        return Outcome(True, target=obj.id)
+
+    def _settle(self, uid: int) -> None:
+        c = self._client
+        pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
+        pybullet.setTimeStep(SETTLE_DT, physicsClientId=c)
+        pybullet.changeDynamics(uid, -1, mass=0.2, rollingFriction=0.01, spinningFriction=0.01,
+                                linearDamping=0.5, angularDamping=0.5, physicsClientId=c)
+        pybullet.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+        for _ in range(SETTLE_STEPS):
+            pybullet.stepSimulation(physicsClientId=c)
+        pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
+        pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
+        pos = tuple(round(v, ROUND) for v in pos)
+        quat = tuple(round(v, ROUND) for v in quat)
+        pybullet.resetBasePositionAndOrientation(uid, pos, quat, physicsClientId=c)
+        pybullet.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+
+    def set_door(self, object_id: str, open_: bool) -> Outcome:
+        """Swing an openable object's door open or closed, unless the swing would hit something.
+
+        Args:
+            object_id: The openable object.
+            open_: True to open, False to close.
+
+        Returns:
+            The outcome; on failure the door stays where it was.
+        """
+        obj = self.objects[object_id]
+        if not obj.openable:
+            return Outcome(False, f"{object_id} is not openable", object_id)
+        if obj.states["isOpen"] == open_:
+            return Outcome(False, f"{object_id} is already {'open' if open_ else 'closed'}", object_id)
+        if object_id not in self.percept().reachable:
+            return Outcome(False, f"{object_id} is not reachable", object_id)
+        c = self._client
+        start, end = (0.0, OPEN_ANGLE) if open_ else (OPEN_ANGLE, 0.0)
+        self._place_robot(self.pose.cell, self.pose.heading)
+        for k in range(1, SWING_STEPS + 2):
+            angle = start + (end - start) * k / (SWING_STEPS + 1)
+            pybullet.resetJointState(obj.uid, obj.door_joint, angle, physicsClientId=c)
+            hits = self._contacts(obj.uid, obj.door_joint, set())
+            if hits:
+                pybullet.resetJointState(obj.uid, obj.door_joint, start, physicsClientId=c)
+                names = ", ".join("robot" if h == self.robot else self._uid_to_name.get(h, str(h)) for h in hits)
+                return Outcome(False, f"door swing blocked by {names}", object_id)
+        obj.states["isOpen"] = open_
+        self._changed()
+        return Outcome(True, target=object_id)
+
+    def toggle(self, object_id: str, on: bool) -> Outcome:
+        """Switch a toggleable object on or off.
+
+        Args:
+            object_id: The toggleable object.
+            on: The state to switch to.
+
+        Returns:
+            The outcome; it fails when the object is already in that state.
+        """
+        obj = self.objects[object_id]
+        if not obj.toggleable:
+            return Outcome(False, f"{object_id} is not toggleable", object_id)
+        if obj.states["isToggled"] == on:
+            return Outcome(False, f"{object_id} is already {'on' if on else 'off'}", object_id)
+        if object_id not in self.percept().reachable:
+            return Outcome(False, f"{object_id} is not reachable", object_id)
+        obj.states["isToggled"] = on
+        self._update_switches()
+        return Outcome(True, target=object_id)
+
+    def _changed(self) -> None:
+        self._refresh_samples()
+        self._update_signature()
+
+    # -- snapshots -----------------------------------------------------------------------------
+
+    def get_state(self) -> dict[str, Any]:
+        """Return a JSON-serialisable snapshot of everything that can change.
+
+        Returns:
+            ``{"pose": [i, j, heading], "held", "joints", "bodies", "states"}``.
+        """
+        c = self._client
+        bodies = {}
+        for name in self._movable:
+            pos, quat = pybullet.getBasePositionAndOrientation(self._uid_of(name), physicsClientId=c)
+            bodies[name] = {"position": list(pos), "orientation": list(quat)}
+        return {
+            "pose": [self.pose.i, self.pose.j, self.pose.heading],
+            "held": self.held,
+            "joints": {k: pybullet.getJointState(o.uid, 0, physicsClientId=c)[0]
+                       for k, o in sorted(self.objects.items()) if o.openable},
+            "bodies": bodies,
+            "states": {k: {p: o.states[p] for p in sorted(DYNAMIC_PROPERTIES)} for k, o in sorted(self.objects.items())},
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore a snapshot taken by `get_state`.
+
+        Args:
+            state: The snapshot.
+
+        Raises:
+            ValueError: If the snapshot does not fit this kitchen.
+        """
+        c = self._client
+        try:
+            i, j, heading = (int(v) for v in state["pose"])
+            held = state["held"]
+            if held is not None and held not in self.objects:
+                raise ValueError(f"held object {held!r} is not in {self.name}")
+            for name, body in state["bodies"].items():
+                pybullet.resetBasePositionAndOrientation(self._uid_of(name), body["position"], body["orientation"],
+                                                         physicsClientId=c)
+            for name, angle in state["joints"].items():
+                obj = self.objects[name]
+                pybullet.resetJointState(obj.uid, obj.door_joint, float(angle), physicsClientId=c)
+            for name, props in state["states"].items():
+                self.objects[name].states.update({p: bool(v) for p, v in props.items() if p in DYNAMIC_PROPERTIES})
+        except (KeyError, TypeError, StopIteration) as exc:
+            raise ValueError(f"snapshot does not fit kitchen {self.name}: {exc!r}") from None
+        pybullet.performCollisionDetection(physicsClientId=c)
+        self.pose = Pose(i, j, heading % 4)
+        self.held = held
+        self._changed()
+
+    def reset(self) -> None:
+        """Restore the kitchen's initial state (cheaply, when only the pose has changed)."""
+        if self._signature == self._initial_signature and self.held is None:
+            self.pose = self.start_pose
+        else:
+            self.set_state(self._initial)
+
+    def object_ids(self, object_type: str) -> tuple[str, ...]:
+        """Return the ids of the objects of a type.
+
+        Args:
+            object_type: A seed object type.
+
+        Returns:
+            Sorted ids.
+        """
+        return tuple(k for k in self._order if self.objects[k].type == object_type)
+
+
+def _read_manifest(scene_dir: Path) -> dict[str, Any]:
+    path = scene_dir / MANIFEST
+    try:
+        data = json.loads(path.read_text())
+    except OSError:
+        raise SceneError(f"{path}: scene manifest not found") from None
+    except json.JSONDecodeError as exc:
+        raise SceneError(f"{path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != MANIFEST_VERSION:
+        raise SceneError(f"{path}: unsupported manifest format {data.get('format') if isinstance(data, dict) else data!r}")
+    for key in ("name", "robot", "task", "bodies", "outline"):
+        if key not in data:
+            raise SceneError(f"{path}: missing field {key!r}")
+    return data
