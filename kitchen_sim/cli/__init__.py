@@ -1,0 +1,100 @@
+"""The ``kitchen-sim`` command line: a thin front end over functions tests can call directly.
+
+Every command takes ``--json``, which prints one JSON document on stdout and nothing else there;
+progress and logs go to stderr. Exit code 0 on success, 2 on bad input with a one-line error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from collections.abc import Sequence
+from typing import Any, NoReturn
+
+from kitchen_sim.errors import KitchenSimError
+
+#: Modules that each define ``register(subparsers)``; the learner's commands live in ``agent``.
+COMMAND_MODULES: tuple[str, ...] = (
+    "kitchen_sim.cli.world_commands",
+    "kitchen_sim.cli.scene_commands",
+    "kitchen_sim.cli.record_commands",
+    "agent.cli",
+)
+
+
+class UsageError(KitchenSimError):
+    """A bad command-line argument."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        """Print a one-line error naming the argument at fault, and exit with code 2."""
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def emit(args: argparse.Namespace, document: Any, text: str) -> None:
+    """Print a command's result: the JSON document with ``--json``, else the human-readable text.
+
+    Args:
+        args: Parsed arguments (reads ``args.json``).
+        document: JSON-serialisable result.
+        text: Human-readable form.
+    """
+    if getattr(args, "json", False):
+        sys.stdout.write(json.dumps(document, indent=2, sort_keys=False) + "\n")
+    else:
+        sys.stdout.write(text.rstrip("\n") + "\n")
+    sys.stdout.flush()
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the parser with every available command registered.
+
+    Returns:
+        The parser.
+    """
+    parser = _Parser(prog="kitchen-sim", description="Headless physics-backed kitchens for task-and-motion planning.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    for name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(name)
+        except ModuleNotFoundError as exc:
+            if exc.name != name:
+                raise
+            continue
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line.
+
+    Args:
+        argv: Arguments without the program name; ``sys.argv[1:]`` if None.
+
+    Returns:
+        The exit code.
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except KitchenSimError as exc:
+        print(f"kitchen-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        print(f"kitchen-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except FileExistsError as exc:
+        print(f"kitchen-sim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("kitchen-sim: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,71 @@
+"""World commands: ``kitchens``, ``plan`` and ``bench``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from kitchen_sim.cli import emit
+from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES, display_name
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the world commands.
+
+    Args:
+        sub: The subparsers to add to.
+    """
+    p = sub.add_parser("kitchens", help="list the bundled kitchens with their size and optimal plan length")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=kitchens_command)
+    p = sub.add_parser("plan", help="print a shortest action sequence that completes a kitchen's task")
+    p.add_argument("kitchen", help="a bundled kitchen name or a spec path")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=plan_command)
+    p = sub.add_parser("bench", help="measure env throughput (random policy, all bundled kitchens)")
+    p.add_argument("--steps", type=int, default=30_000, help="env steps per kitchen and mode")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=bench_command)
+
+
+def kitchens_command(args: argparse.Namespace) -> int:
+    """List the bundled kitchens."""
+    from kitchen_sim.planner import plan
+    from kitchen_sim.world import KitchenWorld
+
+    rows = []
+    for name in KITCHEN_NAMES:
+        print(f"planning {name} ...", file=sys.stderr)
+        world = KitchenWorld(name)
+        cells = len(world.reachable_cells())
+        world.close()
+        rows.append({"name": name, "id": BUNDLED[name].env_id, "task": BUNDLED[name].task,
+                     "reachable_cells": cells, "optimal_actions": plan(name).length})
+    text = "\n".join(f"{r['name']:<14} {r['id']:<28} cells={r['reachable_cells']:<4} optimal={r['optimal_actions']:<3}"
+                     f" {r['task']}" for r in rows)
+    emit(args, rows, text)
+    return 0
+
+
+def plan_command(args: argparse.Namespace) -> int:
+    """Print the optimal plan of one kitchen."""
+    from kitchen_sim.planner import plan
+
+    result = plan(args.kitchen)
+    doc = {"kitchen": display_name(args.kitchen), "actions": [a.name for a in result.actions],
+           "length": result.length}
+    emit(args, doc, f"{doc['kitchen']}: {result.length} actions\n" + "\n".join(doc["actions"]))
+    return 0
+
+
+def bench_command(args: argparse.Namespace) -> int:
+    """Measure env throughput."""
+    from kitchen_sim.bench import run_env_bench
+
+    if args.steps <= 0:
+        raise ValueError(f"--steps must be positive, got {args.steps}")
+    doc = run_env_bench(steps=args.steps, seed=args.seed)
+    lines = [f"{mode:<28} {fig['steps_per_s']:>10,.0f} steps/s" for mode, fig in doc["modes"].items()]
+    emit(args, doc, "\n".join(lines))
+    return 0
