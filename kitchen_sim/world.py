@@ -256,6 +256,10 @@ class KitchenWorld:
         pybullet.resetBasePositionAndOrientation(self.robot, (x, y, ROBOT_HOVER), quat,
                                                  physicsClientId=self._client)
 
+    def sync_robot(self) -> None:
+        """Move the robot's PyBullet body to its current pose (it is moved lazily, only for queries)."""
+        self._place_robot(self.pose.cell, self.pose.heading)
+
     def _contacts(self, uid: int, link: int, exclude: set[int]) -> list[int]:
         """Return the bodies that a body (or one of its links) touches or penetrates."""
         c = self._client
