@@ -1,0 +1,8 @@
+<?xml version="1.0"?>
+<robot name="stove">
+  <link name="base">
+    <inertial><mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial>
+    <visual><geometry><mesh filename="meshes/stove.obj"/></geometry><material name="base-colour"><color rgba="0.35 0.35 0.38 1"/></material></visual>
+    <collision><origin xyz="0 0 0.45"/><geometry><box size="0.76 0.65 0.9"/></geometry></collision>
+  </link>
+</robot>

@@ -1,0 +1,8 @@
+<?xml version="1.0"?>
+<robot name="bread">
+  <link name="base">
+    <inertial><mass value="0.2"/><inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.0002" iyz="0" izz="0.0002"/></inertial>
+    <visual><geometry><mesh filename="meshes/bread.obj"/></geometry><material name="base-colour"><color rgba="0.8 0.6 0.3 1"/></material></visual>
+    <collision><origin xyz="0 0 0"/><geometry><box size="0.25 0.12 0.1"/></geometry></collision>
+  </link>
+</robot>
