@@ -1,0 +1,681 @@
+"""Validate a scene spec: every structural, geometric and semantic problem, each with its field path.
+
+Checks run in stages, and a later stage runs only when the earlier ones leave it something sound to
+work on:
+
+1. Structure (`kitchen_sim.spec`): unknown kinds, fields, types and values.
+2. References and geometry, from the spec alone: ``on``/``in``/``wall`` references, a room outline
+   that crosses itself, furniture that overlaps other furniture or reaches into a wall, wall-mounted
+   pieces that run past their wall, objects inside a wall, a start pose off the grid or outside the
+   room, and goal object types that are missing or cannot take their action.
+3. Physics, on the compiled scene loaded into PyBullet: objects sunk into or floating above the
+   surface below them, objects overlapping each other, a start pose in collision, doors whose swing
+   is blocked, and free floor that the robot cannot reach from its start (a warning).
+4. The planner, only when there is no error so far: a task it cannot complete is an error.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tempfile
+from collections import deque
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any, NamedTuple
+
+from kitchen_sim.actions import Actions
+from kitchen_sim.bullet import pybullet
+from kitchen_sim.catalogue import CATALOGUE, surface_height
+from kitchen_sim.compiler import OPEN_ANGLE, compile_files, footprint, grid_point, wall_mount, write_atomically
+from kitchen_sim.errors import SpecError
+from kitchen_sim.planner import DEFAULT_MAX_STATES
+from kitchen_sim.spec import GRID, FurnitureSpec, Problem, RobotSpec, SceneSpec, load_spec, spec_from_dict
+from kitchen_sim.vocabulary import TYPE_INFO
+
+TOLERANCE = 0.001
+"""Metres two boxes may overlap, or a piece may reach past a wall, before it counts."""
+SINK_TOLERANCE = 0.002
+"""Metres an object may penetrate another body before it counts as sunk into it."""
+FLOAT_TOLERANCE = 0.005
+"""Metres of air under an object before it counts as floating (the compiler leaves 1 mm)."""
+DOOR_CLEARANCE = 0.065
+"""Metres a closed door reaches in front of its piece: hinge offset plus door thickness."""
+
+#: The capability each interaction action needs of its object, as named on `TypeInfo`.
+CAPABILITY: dict[str, str] = {
+    Actions.PickupObject.name: "pickupable",
+    Actions.DropHandObject.name: "pickupable",
+    Actions.OpenObject.name: "openable",
+    Actions.CloseObject.name: "openable",
+    Actions.ToggleObjectOn.name: "toggleable",
+    Actions.ToggleObjectOff.name: "toggleable",
+}
+_CAN = {"pickupable": "picked up and dropped", "openable": "opened and closed", "toggleable": "toggled on and off"}
+_FACING_VECTOR = {"north": (0.0, 1.0), "east": (1.0, 0.0), "south": (0.0, -1.0), "west": (-1.0, 0.0)}
+
+
+@dataclass(frozen=True)
+class Report:
+    """The outcome of validating one spec.
+
+    Attributes:
+        spec: The spec file (or ``<data>`` for an in-memory spec).
+        problems: Every problem found, errors and warnings, in check order.
+        optimal_actions: The planner's optimal plan length, or None when the planner did not run or failed.
+    """
+
+    spec: str
+    problems: tuple[Problem, ...]
+    optimal_actions: int | None = None
+
+    @property
+    def valid(self) -> bool:
+        """Whether there is no error (warnings are allowed)."""
+        return not self.errors
+
+    @property
+    def errors(self) -> tuple[Problem, ...]:
+        """The problems of severity ``error``."""
+        return tuple(p for p in self.problems if p.severity == "error")
+
+    @property
+    def warnings(self) -> tuple[Problem, ...]:
+        """The problems of severity ``warning``."""
+        return tuple(p for p in self.problems if p.severity == "warning")
+
+    def to_json(self) -> dict[str, Any]:
+        """Return ``{"spec", "valid", "problems": [{"field", "message", "severity"}], "optimal_actions"}``."""
+        return {
+            "spec": self.spec,
+            "valid": self.valid,
+            "problems": [{"field": p.field, "message": p.message, "severity": p.severity} for p in self.problems],
+            "optimal_actions": self.optimal_actions,
+        }
+
+    def to_text(self) -> str:
+        """Return one line per problem, then a verdict line."""
+        lines = [f"{self.spec}: {p.severity}: {p.field or '(file)'}: {p.message}" for p in self.problems]
+        if self.valid:
+            plan = f", optimal plan {self.optimal_actions} actions" if self.optimal_actions is not None else ""
+            lines.append(f"{self.spec}: valid ({len(self.warnings)} warnings{plan})")
+        else:
+            lines.append(f"{self.spec}: invalid ({len(self.errors)} errors, {len(self.warnings)} warnings)")
+        return "\n".join(lines)
+
+
+class _Box(NamedTuple):
+    """An axis-aligned box in world coordinates, metres."""
+
+    x0: float
+    y0: float
+    z0: float
+    x1: float
+    y1: float
+    z1: float
+
+    def overlaps(self, other: _Box) -> bool:
+        return (min(self.x1, other.x1) - max(self.x0, other.x0) > TOLERANCE
+                and min(self.y1, other.y1) - max(self.y0, other.y0) > TOLERANCE
+                and min(self.z1, other.z1) - max(self.z0, other.z0) > TOLERANCE)
+
+    def within_xy(self, other: _Box) -> bool:
+        return (self.x0 >= other.x0 - TOLERANCE and self.y0 >= other.y0 - TOLERANCE
+                and self.x1 <= other.x1 + TOLERANCE and self.y1 <= other.y1 + TOLERANCE)
+
+    def xy(self) -> str:
+        return f"({_m(self.x0)}, {_m(self.y0)})-({_m(self.x1)}, {_m(self.y1)})"
+
+
+def _m(value: float) -> str:
+    return f"{value:.3f}".rstrip("0").rstrip(".")
+
+
+# -- entry points ------------------------------------------------------------------------------
+
+
+def validate_file(path: str | Path, *, plan: bool = True, max_states: int = DEFAULT_MAX_STATES) -> Report:
+    """Validate a spec file.
+
+    Args:
+        path: A ``.toml`` or ``.json`` spec.
+        plan: Whether to run the planner when every other check passes.
+        max_states: The planner's state budget.
+
+    Returns:
+        The report; an unreadable or unparsable file gives a report with one error.
+    """
+    path = Path(path)
+    try:
+        spec = load_spec(path)
+    except SpecError as exc:
+        return Report(str(path), _spec_error_problems(exc))
+    return validate_spec(spec, path.read_bytes(), plan=plan, max_states=max_states)
+
+
+def validate_data(data: Any, *, source: str | None = None, plan: bool = True,
+                  max_states: int = DEFAULT_MAX_STATES) -> Report:
+    """Validate a spec given as parsed TOML/JSON data (such as `kitchen_sim.authoring.Kitchen.to_dict`).
+
+    Args:
+        data: The parsed document.
+        source: A name for the spec in the report.
+        plan: Whether to run the planner when every other check passes.
+        max_states: The planner's state budget.
+
+    Returns:
+        The report.
+    """
+    try:
+        spec = spec_from_dict(data, source=source)
+    except SpecError as exc:
+        return Report(source or "<data>", _spec_error_problems(exc))
+    spec_bytes = json.dumps(data, sort_keys=True).encode()
+    return validate_spec(spec, spec_bytes, plan=plan, max_states=max_states)
+
+
+def validate_spec(spec: SceneSpec, spec_bytes: bytes = b"", *, plan: bool = True,
+                  max_states: int = DEFAULT_MAX_STATES) -> Report:
+    """Validate a parsed spec: references, geometry, physics and (optionally) the planner.
+
+    Args:
+        spec: The parsed spec.
+        spec_bytes: The spec file's bytes (hashed into the compiled manifest).
+        plan: Whether to run the planner when every other check passes.
+        max_states: The planner's state budget.
+
+    Returns:
+        The report.
+    """
+    name = spec.source or "<data>"
+    problems: list[Problem] = []
+    problems += _check_outline(spec)
+    refs = _check_references(spec)
+    problems += refs
+    boxes = _furniture_boxes(spec) if not refs else {}
+    problems += _check_furniture(spec, boxes)
+    problems += _check_objects_in_room(spec, boxes)
+    problems += _check_start(spec)
+    problems += _check_task(spec)
+    if refs or any(p.field == "room.outline" for p in problems):
+        return Report(name, tuple(problems))
+    optimal = None
+    with tempfile.TemporaryDirectory(prefix="kitchen-sim-validate-") as tmp:
+        # An off-grid start is already reported; snapping it lets the physics checks still run.
+        start = spec.robot.start
+        snapped = replace(spec, robot=RobotSpec((_snap(start[0]), _snap(start[1])), spec.robot.heading))
+        try:
+            scene = write_atomically(compile_files(snapped, spec_bytes), Path(tmp) / "scene")
+        except SpecError as exc:
+            problems += _spec_error_problems(exc)
+            return Report(name, tuple(problems))
+        problems += _physics_checks(spec, scene, problems)
+        if plan and not any(p.severity == "error" for p in problems):
+            optimal, planning = _run_planner(scene, max_states)
+            problems += planning
+    return Report(name, tuple(problems), optimal)
+
+
+def _spec_error_problems(exc: SpecError) -> tuple[Problem, ...]:
+    problems = getattr(exc, "problems", None)
+    if problems:
+        return tuple(problems)
+    message = str(exc)
+    for prefix in (exc.path, exc.field):
+        if prefix and message.startswith(f"{prefix}: "):
+            message = message[len(prefix) + 2:]
+    return (Problem(exc.field or "", message),)
+
+
+def _snap(value: float) -> float:
+    return round(value / GRID) * GRID
+
+
+# -- geometry from the spec alone --------------------------------------------------------------
+
+
+def _point_in_outline(outline: tuple[tuple[float, float], ...], x: float, y: float) -> bool:
+    inside = False
+    for (ax, ay), (bx, by) in zip(outline, outline[1:] + outline[:1], strict=True):
+        if (ay > y) != (by > y) and x < ax + (y - ay) * (bx - ax) / (by - ay):
+            inside = not inside
+    return inside
+
+
+def _area(points: list[tuple[float, float]]) -> float:
+    return 0.5 * abs(sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(points, points[1:] + points[:1], strict=True)))
+
+
+def _area_inside(outline: tuple[tuple[float, float], ...], box: _Box) -> float:
+    """Area of a rectangle that lies inside the outline (Sutherland-Hodgman: the clip window is convex)."""
+    polygon = list(outline)
+    for axis, bound, keep_above in ((0, box.x0, True), (0, box.x1, False), (1, box.y0, True), (1, box.y1, False)):
+        if not polygon:
+            return 0.0
+        clipped: list[tuple[float, float]] = []
+        for a, b in zip(polygon, polygon[1:] + polygon[:1], strict=True):
+            a_in = (a[axis] >= bound) if keep_above else (a[axis] <= bound)
+            b_in = (b[axis] >= bound) if keep_above else (b[axis] <= bound)
+            if a_in:
+                clipped.append(a)
+            if a_in != b_in:
+                t = (bound - a[axis]) / (b[axis] - a[axis])
+                clipped.append((a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])))
+        polygon = clipped
+    return _area(polygon) if len(polygon) >= 3 else 0.0
+
+
+def _outside_room(spec: SceneSpec, box: _Box) -> bool:
+    area = (box.x1 - box.x0) * (box.y1 - box.y0)
+    return area - _area_inside(spec.room.outline, box) > TOLERANCE * max(box.x1 - box.x0, box.y1 - box.y0)
+
+
+def _check_outline(spec: SceneSpec) -> list[Problem]:
+    outline = spec.room.outline
+    n = len(outline)
+    edges = [(outline[k], outline[(k + 1) % n]) for k in range(n)]
+    problems = []
+    for k in range(n):
+        for m in range(k + 2, n):
+            if k == 0 and m == n - 1:
+                continue
+            if _segments_touch(*edges[k], *edges[m]):
+                problems.append(Problem("room.outline", f"edge {k} crosses or touches edge {m}: the outline must be "
+                                                        "a simple polygon, corners in order around the room"))
+    if not problems and _area(list(outline)) < GRID * GRID:
+        problems.append(Problem("room.outline", "the room encloses no floor"))
+    return problems
+
+
+def _segments_touch(a: tuple[float, float], b: tuple[float, float], c: tuple[float, float],
+                    d: tuple[float, float]) -> bool:
+    # Outline edges are axis-aligned, so two edges meet exactly when their bounding boxes intersect.
+    return (min(a[0], b[0]) <= max(c[0], d[0]) and min(c[0], d[0]) <= max(a[0], b[0])
+            and min(a[1], b[1]) <= max(c[1], d[1]) and min(c[1], d[1]) <= max(a[1], b[1]))
+
+
+def _check_references(spec: SceneSpec) -> list[Problem]:
+    """Problems that would stop the compiler: dangling ``on``/``in``/``wall`` references."""
+    furniture = {f.id: f for f in spec.furniture}
+    problems = []
+    n = len(spec.room.outline)
+    for k, f in enumerate(spec.furniture):
+        where = f"furniture[{k}]"
+        entry = CATALOGUE[f.kind]
+        if entry.placement == "wall" and f.wall is not None:
+            if f.wall >= n:
+                problems.append(Problem(f"{where}.wall", f"wall {f.wall} does not exist (the outline has {n} edges, "
+                                                         f"0 to {n - 1})"))
+            elif f.at is not None:
+                a, b = spec.room.outline[f.wall], spec.room.outline[(f.wall + 1) % n]
+                length = math.dist(a, b)
+                if not 0 <= f.at <= length:
+                    problems.append(Problem(f"{where}.at", f"at = {f.at:g} m lies off wall {f.wall}, which runs "
+                                                           f"{length:g} m from {a} to {b}"))
+        if f.on is None:
+            continue
+        base = furniture.get(f.on)
+        if base is None:
+            problems.append(Problem(f"{where}.on", f"no furniture with id {f.on!r}"))
+        elif base.on is not None:
+            problems.append(Problem(f"{where}.on", f"{f.on!r} itself stands on {base.on!r}; stack only one level"))
+        elif CATALOGUE[base.kind].openable:
+            problems.append(Problem(f"{where}.on", f"{f.on!r} is a {base.kind}: a {f.kind} on it would stand on its "
+                                                   "inner floor or shelf, inside it"))
+        elif not CATALOGUE[base.kind].receptacle:
+            problems.append(Problem(f"{where}.on", f"{f.on!r} is a {base.kind}, which has no surface to stand on"))
+    for k, o in enumerate(spec.objects):
+        key, target = ("on", o.on) if o.on is not None else ("in", o.inside)
+        if target is None:
+            continue
+        where = f"objects[{k}].{key}"
+        base = furniture.get(target)
+        if base is None:
+            problems.append(Problem(where, f"no furniture with id {target!r}"))
+        elif key == "in" and not CATALOGUE[base.kind].openable:
+            problems.append(Problem(where, f"{target!r} is a {base.kind}, which nothing goes in "
+                                           "(only fridges and cabinets)"))
+        elif key == "on" and not CATALOGUE[base.kind].receptacle:
+            problems.append(Problem(where, f"{target!r} is a {base.kind}, which nothing goes on"))
+    return problems
+
+
+def _furniture_boxes(spec: SceneSpec) -> dict[str, _Box]:
+    """World boxes of every piece, placed as the compiler places them (references must be sound)."""
+    furniture = {f.id: f for f in spec.furniture}
+    boxes: dict[str, _Box] = {}
+
+    def place(f: FurnitureSpec) -> _Box:
+        if f.id in boxes:
+            return boxes[f.id]
+        entry = CATALOGUE[f.kind]
+        w, d, h = f.size
+        if entry.placement == "wall":
+            (px, py), facing = wall_mount(spec, f.wall or 0, f.at or 0.0)
+            fx, fy = _FACING_VECTOR[facing]
+            x0, y0, x1, y1 = footprint((px + fx * d / 2, py + fy * d / 2), f.size, facing)
+            z = f.height if f.height is not None else (entry.default_height or 0.0)
+            z0, z1 = (z - h / 2, z + h / 2) if f.kind == "light_switch" else (z - h, z)
+        else:
+            x0, y0, x1, y1 = footprint(f.center, f.size, f.facing)
+            z0 = 0.0
+            if f.on is not None:
+                base = furniture[f.on]
+                z0 = place(base).z0 + surface_height(base.kind, base.size)
+            z1 = z0 + h
+        boxes[f.id] = _Box(x0, y0, z0, x1, y1, z1)
+        return boxes[f.id]
+
+    for f in spec.furniture:
+        place(f)
+    return boxes
+
+
+def _door_box(f: FurnitureSpec, box: _Box) -> _Box:
+    fx, fy = _FACING_VECTOR[f.facing]
+    reach = DOOR_CLEARANCE
+    if fx > 0:
+        return box._replace(x0=box.x1, x1=box.x1 + reach)
+    if fx < 0:
+        return box._replace(x0=box.x0 - reach, x1=box.x0)
+    if fy > 0:
+        return box._replace(y0=box.y1, y1=box.y1 + reach)
+    return box._replace(y0=box.y0 - reach, y1=box.y0)
+
+
+def _check_furniture(spec: SceneSpec, boxes: Mapping[str, _Box]) -> list[Problem]:
+    if not boxes:
+        return []
+    problems = []
+    pieces = list(enumerate(spec.furniture))
+    for k, f in pieces:
+        box = boxes[f.id]
+        where = f"furniture[{k}]"
+        entry = CATALOGUE[f.kind]
+        if entry.placement == "wall":
+            edge = spec.room.outline[f.wall or 0], spec.room.outline[((f.wall or 0) + 1) % len(spec.room.outline)]
+            length = math.dist(*edge)
+            at = f.at or 0.0
+            if at - f.size[0] / 2 < -TOLERANCE or at + f.size[0] / 2 > length + TOLERANCE:
+                problems.append(Problem(f"{where}.at", f"a {f.kind} {f.size[0]:g} m wide at {at:g} m runs past the "
+                                                       f"end of wall {f.wall} ({length:g} m long)"))
+            if box.z0 < -TOLERANCE or box.z1 > spec.room.wall_height + TOLERANCE:
+                problems.append(Problem(f"{where}.height", f"spans {_m(box.z0)}-{_m(box.z1)} m, outside the wall "
+                                                           f"(0-{spec.room.wall_height:g} m high)"))
+        elif _outside_room(spec, box):
+            problems.append(Problem(f"{where}.center", f"footprint {box.xy()} reaches into a wall or outside "
+                                                       "the room outline"))
+        if f.on is not None and not box.within_xy(boxes[f.on]):
+            problems.append(Problem(f"{where}.center", f"footprint {box.xy()} overhangs its support {f.on!r} "
+                                                       f"{boxes[f.on].xy()}"))
+        if box.z1 > spec.room.wall_height + TOLERANCE and entry.placement != "wall":
+            problems.append(Problem(f"{where}.size", f"top at {_m(box.z1)} m is above the walls "
+                                                     f"({spec.room.wall_height:g} m)"))
+    for a, (k, f) in enumerate(pieces):
+        for m, g in pieces[a + 1:]:
+            if f.on == g.id or g.on == f.id:
+                continue
+            if boxes[f.id].overlaps(boxes[g.id]):
+                problems.append(Problem(f"furniture[{m}].center", f"{g.id!r} overlaps {f.id!r} (furniture[{k}]): "
+                                                                  f"{boxes[g.id].xy()} and {boxes[f.id].xy()}"))
+    for k, f in pieces:
+        if not CATALOGUE[f.kind].openable:
+            continue
+        door = _door_box(f, boxes[f.id])
+        for m, g in pieces:
+            if g.id != f.id and door.overlaps(boxes[g.id]):
+                problems.append(Problem(f"furniture[{k}].facing", f"the closed door of {f.id!r} overlaps {g.id!r} "
+                                                                  f"(furniture[{m}])"))
+        if _outside_room(spec, door):
+            problems.append(Problem(f"furniture[{k}].facing", f"the door of {f.id!r} faces into a wall"))
+    return problems
+
+
+def _object_center(spec: SceneSpec, k: int) -> tuple[float, float]:
+    """The (x, y) of a small object, as the compiler places it."""
+    o = spec.objects[k]
+    if o.position is not None:
+        return o.position[0], o.position[1]
+    support = next(f for f in spec.furniture if f.id == (o.on or o.inside))
+    if CATALOGUE[support.kind].placement == "wall":
+        (x, y), _ = wall_mount(spec, support.wall or 0, support.at or 0.0)
+    else:
+        x, y = support.center
+    return x + o.at[0], y + o.at[1]
+
+
+def _object_half(kind: str) -> tuple[float, float]:
+    info = TYPE_INFO[kind]
+    if info.shape in ("sphere", "cylinder"):
+        return info.size[0] / 2, info.size[0] / 2
+    return info.size[0] / 2, info.size[1] / 2
+
+
+def _object_field(spec: SceneSpec, k: int) -> str:
+    return f"objects[{k}].{'position' if spec.objects[k].position is not None else 'at'}"
+
+
+def _check_objects_in_room(spec: SceneSpec, boxes: Mapping[str, _Box]) -> list[Problem]:
+    problems = []
+    for k, o in enumerate(spec.objects):
+        if o.position is None and not boxes:
+            continue
+        x, y = _object_center(spec, k)
+        hx, hy = _object_half(o.type)
+        box = _Box(x - hx, y - hy, 0.0, x + hx, y + hy, 0.0)
+        if _outside_room(spec, box):
+            problems.append(Problem(_object_field(spec, k), f"{o.id!r} at ({_m(x)}, {_m(y)}) is inside a wall or "
+                                                            "outside the room"))
+    return problems
+
+
+def _check_start(spec: SceneSpec) -> list[Problem]:
+    x, y = spec.robot.start
+    problems = []
+    if grid_point(x, y) is None:
+        problems.append(Problem("robot.start", f"[{x:g}, {y:g}] is off the {GRID:g} m grid (nearest grid point: "
+                                               f"[{_snap(x):g}, {_snap(y):g}])"))
+    if not _point_in_outline(spec.room.outline, x, y):
+        problems.append(Problem("robot.start", f"[{x:g}, {y:g}] lies outside the room outline"))
+    return problems
+
+
+def _types_present(spec: SceneSpec) -> set[str]:
+    present = {o.type for o in spec.objects}
+    for f in spec.furniture:
+        if CATALOGUE[f.kind].object_type:
+            present.add(CATALOGUE[f.kind].object_type or "")
+        if f.kind == "sink":
+            present.add("Faucet")
+    return present
+
+
+def _check_task(spec: SceneSpec) -> list[Problem]:
+    present = _types_present(spec)
+    problems = []
+    for k, goal in enumerate(spec.task):
+        needed = CAPABILITY[goal.action]
+        info = TYPE_INFO[goal.object]
+        if not getattr(info, needed):
+            can = [text for cap, text in _CAN.items() if getattr(info, cap)]
+            problems.append(Problem(f"task[{k}].action", f"{goal.action} needs a {needed} object, and a {goal.object} "
+                                                         f"is not {needed} (a {goal.object} can be "
+                                                         f"{' or '.join(can) if can else 'looked at only'})"))
+        if goal.object not in present:
+            problems.append(Problem(f"task[{k}].object", f"no {goal.object} in the kitchen: add one to [[objects]] or "
+                                                         "[[furniture]]"))
+    return problems
+
+
+# -- physics on the compiled scene -------------------------------------------------------------
+
+
+def _physics_checks(spec: SceneSpec, scene: Path, earlier: Iterable[Problem]) -> list[Problem]:
+    from kitchen_sim.world import PARK, KitchenWorld
+
+    reported = {p.field for p in earlier}
+    world = KitchenWorld(scene)
+    try:
+        c = world.client
+        label: dict[int, str] = {world.room: "a wall or the floor", world.robot: "the robot"}
+        for f in spec.furniture:
+            label[world._uid_of(f.id)] = repr(f.id)
+            if f.kind == "sink":
+                label[world._uid_of(f"{f.id}-faucet")] = f"the faucet of {f.id!r}"
+        object_uid = {o.id: world._uid_of(o.id) for o in spec.objects}
+        for o in spec.objects:
+            label[object_uid[o.id]] = repr(o.id)
+        problems: list[Problem] = []
+        problems += _check_object_contacts(spec, world, label, object_uid, reported)
+        reported |= {p.field for p in problems}
+        problems += _check_object_support(spec, c, label, object_uid, reported, PARK)
+        problems += _check_start_collision(world, label)
+        problems += _check_doors(spec, world, label)
+        problems += _check_floor_split(spec, world, problems)
+        return problems
+    finally:
+        world.close()
+
+
+def _penetration(c: int, a: int, b: int) -> float:
+    points = pybullet.getClosestPoints(a, b, 0.0, physicsClientId=c)
+    return min((p[8] for p in points), default=math.inf)
+
+
+def _check_object_contacts(spec: SceneSpec, world: Any, label: Mapping[int, str], object_uid: Mapping[str, int],
+                           reported: set[str]) -> list[Problem]:
+    c = world.client
+    problems = []
+    for k, o in enumerate(spec.objects):
+        field = _object_field(spec, k)
+        if field in reported:
+            continue
+        uid = object_uid[o.id]
+        lo, hi = pybullet.getAABB(uid, -1, physicsClientId=c)
+        near = sorted({b for b, _ in pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ()} - {uid})
+        for other in near:
+            if other == world.robot:
+                continue
+            depth = _penetration(c, uid, other)
+            if depth >= -SINK_TOLERANCE:
+                continue
+            if other in object_uid.values():
+                m = next(j for j, p in enumerate(spec.objects) if object_uid[p.id] == other)
+                if m < k:
+                    continue
+                problems.append(Problem(field, f"{o.id!r} overlaps {spec.objects[m].id!r} (objects[{m}]) by "
+                                               f"{_m(-depth)} m"))
+            else:
+                where = "the floor" if other == world.room else label[other]
+                problems.append(Problem(field, f"{o.id!r} is sunk {_m(-depth)} m into {where}"))
+    return problems
+
+
+def _check_object_support(spec: SceneSpec, c: int, label: Mapping[int, str], object_uid: Mapping[str, int],
+                          reported: set[str], park: tuple[float, float, float]) -> list[Problem]:
+    """Cast a ray down from each object's base, with the object moved out of the way, to find its surface."""
+    problems = []
+    for k, o in enumerate(spec.objects):
+        field = _object_field(spec, k)
+        if field in reported:
+            continue
+        uid = object_uid[o.id]
+        pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
+        lo, _ = pybullet.getAABB(uid, -1, physicsClientId=c)
+        pybullet.resetBasePositionAndOrientation(uid, park, quat, physicsClientId=c)
+        hit = pybullet.rayTestBatch([[pos[0], pos[1], lo[2] + SINK_TOLERANCE]], [[pos[0], pos[1], -1.0]],
+                                    physicsClientId=c)[0]
+        pybullet.resetBasePositionAndOrientation(uid, pos, quat, physicsClientId=c)
+        if hit[0] < 0:
+            problems.append(Problem(field, f"{o.id!r} has nothing below it"))
+            continue
+        gap = lo[2] - hit[3][2]
+        if gap > FLOAT_TOLERANCE:
+            below = "the floor" if hit[3][2] <= TOLERANCE else label.get(hit[0], "something")
+            problems.append(Problem(field, f"{o.id!r} floats {_m(gap)} m above {below} (its base is at "
+                                           f"z = {_m(lo[2])} m, the surface at z = {_m(hit[3][2])} m)"))
+    return problems
+
+
+def _check_start_collision(world: Any, label: Mapping[int, str]) -> list[Problem]:
+    c = world.client
+    world.sync_robot()
+    hits = []
+    for uid in sorted(label):
+        if uid != world.robot and pybullet.getClosestPoints(world.robot, uid, 0.0, physicsClientId=c):
+            hits.append(label[uid])
+    if not hits:
+        return []
+    x, y = world.cell_xy(world.start_pose.cell)
+    return [Problem("robot.start", f"the robot (radius 0.2 m) at [{x:g}, {y:g}] collides with {', '.join(hits)}")]
+
+
+def _check_doors(spec: SceneSpec, world: Any, label: Mapping[int, str]) -> list[Problem]:
+    """Warn about doors that cannot swing fully open, whatever the robot does."""
+    c = world.client
+    problems = []
+    for k, f in enumerate(spec.furniture):
+        if not CATALOGUE[f.kind].openable:
+            continue
+        obj = world.objects[f.id]
+        start = pybullet.getJointState(obj.uid, obj.door_joint, physicsClientId=c)[0]
+        blocked: set[str] = set()
+        for step in range(1, 10):
+            pybullet.resetJointState(obj.uid, obj.door_joint, OPEN_ANGLE * step / 9, physicsClientId=c)
+            lo, hi = pybullet.getAABB(obj.uid, obj.door_joint, physicsClientId=c)
+            for other, _ in pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ():
+                if other in (obj.uid, world.robot) or other not in label:
+                    continue
+                points = pybullet.getClosestPoints(obj.uid, other, 0.0, linkIndexA=obj.door_joint, physicsClientId=c)
+                if any(p[8] < -SINK_TOLERANCE for p in points):
+                    blocked.add(label[other])
+        pybullet.resetJointState(obj.uid, obj.door_joint, start, physicsClientId=c)
+        if blocked:
+            other_side = "left" if f.hinge == "right" else "right"
+            problems.append(Problem(f"furniture[{k}].hinge", f"the door of {f.id!r} cannot swing fully open: it hits "
+                                                             f"{', '.join(sorted(blocked))} (try hinge = "
+                                                             f"{other_side!r} or move it)", "warning"))
+    return problems
+
+
+def _check_floor_split(spec: SceneSpec, world: Any, earlier: list[Problem]) -> list[Problem]:
+    if any(p.field == "robot.start" for p in earlier):
+        return []
+    outline = spec.room.outline
+    xs = [p[0] for p in outline]
+    ys = [p[1] for p in outline]
+    cells = [(i, j) for i in range(math.floor(min(xs) / GRID), math.ceil(max(xs) / GRID) + 1)
+             for j in range(math.floor(min(ys) / GRID), math.ceil(max(ys) / GRID) + 1)
+             if _point_in_outline(outline, i * GRID, j * GRID)]
+    free = {cell for cell in cells if not world.collides_static(cell)}
+    reachable = world.flood_fill(world.collides_static)
+    stranded = free - reachable
+    problems = []
+    while stranded:
+        seed = min(stranded)
+        part = {seed}
+        queue = deque([seed])
+        while queue:
+            i, j = queue.popleft()
+            for nxt in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
+                if nxt in stranded and nxt not in part:
+                    part.add(nxt)
+                    queue.append(nxt)
+        stranded -= part
+        cx = sum(i for i, _ in part) / len(part) * GRID
+        cy = sum(j for _, j in part) / len(part) * GRID
+        problems.append(Problem("room", f"the floor is split: {len(part)} free cell{'s' if len(part) > 1 else ''} "
+                                        f"around ({_m(cx)}, {_m(cy)}) cannot be reached from robot.start",
+                                "warning"))
+    return problems
+
+
+def _run_planner(scene: Path, max_states: int) -> tuple[int | None, list[Problem]]:
+    from kitchen_sim.planner import PlanningError, plan
+
+    try:
+        result = plan(str(scene), max_states=max_states)
+    except PlanningError as exc:
+        return None, [Problem("task", f"the planner cannot complete the task: {exc}")]
+    return result.length, []
