@@ -6,7 +6,8 @@ in a fresh env and compares every recorded field, so a later change to the simul
 the policy shows up as the first step and field that differ. ``docs/episodes.md`` documents the
 format; `FORMAT_VERSION` is bumped whenever a reader of the old version would misread the new one.
 
-Episode files are parsed as JSON and checked field by field; nothing in them is executed.
+Episode files are parsed as JSON and checked field by field; nothing in them is executed. Reading
+and checking a file does not load the physics engine, so a bad file is refused at once.
 """
 
 from __future__ import annotations
@@ -18,16 +19,18 @@ import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from kitchen_sim.actions import ACTIONS, Actions, to_action
-from kitchen_sim.env import KitchenEnv
 from kitchen_sim.errors import EpisodeError, KitchenSimError
 from kitchen_sim.files import write_text_atomically
-from kitchen_sim.kitchens import display_name, is_spec_path
-from kitchen_sim.world import Pose
+from kitchen_sim.kitchens import display_name, is_spec_path, resolve_scene
+
+if TYPE_CHECKING:
+    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.world import Pose
 
 FORMAT = "kitchen_sim.episode"
 FORMAT_VERSION = 1
@@ -132,12 +135,16 @@ class RunPolicy:
     Attributes:
         act: The greedy policy.
         checkpoint: The checkpoint file it was loaded from.
-        env_config: Env arguments the policy was trained with (at least ``obs_mode``).
+        scene: The kitchen argument the run trained on (a bundled name or a spec path).
+        env_config: Env arguments the policy was trained with (``obs_mode``).
+        max_steps: The run's episode length.
     """
 
     act: Policy
     checkpoint: Path
+    scene: str
     env_config: dict[str, Any] = field(default_factory=dict)
+    max_steps: int = MAX_STEPS
 
 
 def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
@@ -147,24 +154,27 @@ def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
 
     Args:
         run_dir: The run directory.
-        kitchen: The kitchen to act in.
+        kitchen: A kitchen of the run: its short name, or the spec path it was trained on.
 
     Returns:
-        The policy and its checkpoint.
+        The policy, its checkpoint and the run's env settings.
 
     Raises:
         KitchenSimError: If the learner package is not installed.
+        CheckpointError: If the kitchen is not in the run or its checkpoint is bad.
     """
     try:
         from agent.policy import load_policy
+        from agent.rundir import kitchen_names, policy_path, read_config
     except ModuleNotFoundError as exc:
         raise KitchenSimError(f"{run_dir}: recording a trained policy needs the learner package 'agent' "
                               f"({exc.name} is missing)") from None
-    loaded = load_policy(run_dir, kitchen)
-    act = getattr(loaded, "act", loaded)
-    checkpoint = Path(getattr(loaded, "checkpoint", run_dir))
-    env_config = dict(getattr(loaded, "env_config", None) or {})
-    return RunPolicy(act, checkpoint, env_config)
+    name = display_name(kitchen)
+    act = load_policy(run_dir, name)
+    config = read_config(run_dir)
+    scenes = dict(zip(kitchen_names(config), config.kitchens, strict=True))
+    return RunPolicy(act, policy_path(run_dir, config, name), str(scenes.get(name, kitchen)),
+                     {"obs_mode": config.obs_mode}, int(config.max_steps))
 
 
 def policy_source(checkpoint: str | os.PathLike[str]) -> dict[str, Any]:
@@ -183,7 +193,18 @@ def policy_source(checkpoint: str | os.PathLike[str]) -> dict[str, Any]:
 # -- recording ---------------------------------------------------------------------------------------
 
 
-def _kitchen_env(kitchen: str | os.PathLike[str] | Any, env_config: dict[str, Any] | None) -> KitchenEnv:
+def kitchen_env(kitchen: str | os.PathLike[str] | Any, env_config: dict[str, Any] | None = None) -> KitchenEnv:
+    """Return the env to record in: a given (possibly wrapped) env itself, or a new one for a kitchen.
+
+    Args:
+        kitchen: A kitchen name, spec path or scene directory, or an env.
+        env_config: `KitchenEnv` arguments for a new env (keys of `ENV_KEYS` other than ``scene``).
+
+    Returns:
+        The unwrapped env.
+    """
+    from kitchen_sim.env import KitchenEnv
+
     if isinstance(getattr(kitchen, "unwrapped", None), KitchenEnv):
         return kitchen.unwrapped
     scene = str(kitchen)
@@ -530,8 +551,15 @@ def episode_env(episode: dict[str, Any], where: str = "episode") -> KitchenEnv:
         EpisodeError: If the kitchen is unknown or the env config is invalid.
     """
     config = dict(episode["env"])
+    scene = config.pop("scene")
     try:
-        return KitchenEnv(config.pop("scene"), **config)
+        resolve_scene(scene)
+    except KitchenSimError as exc:
+        raise EpisodeError(f"{where}: unknown kitchen {episode['kitchen']!r}: {exc}") from None
+    from kitchen_sim.env import KitchenEnv
+
+    try:
+        return KitchenEnv(scene, **config)
     except KitchenSimError as exc:
         raise EpisodeError(f"{where}: kitchen {episode['kitchen']!r} cannot be loaded: {exc}") from None
     except (TypeError, ValueError) as exc:
@@ -655,6 +683,7 @@ def optimal_poses(env_config: dict[str, Any]) -> tuple[Pose, ...]:
     Returns:
         The poses, start first; empty for the ``goal`` target rule or an unsolvable kitchen.
     """
+    from kitchen_sim.env import KitchenEnv
     from kitchen_sim.planner import PlanningError, plan
 
     if env_config.get("interaction_target") != "nearest":
@@ -685,6 +714,7 @@ def draw_episode_map(env: KitchenEnv, episode: dict[str, Any], out: str | os.Pat
     """
     from kitchen_sim.files import write_bytes_atomically
     from kitchen_sim.maps import draw_map
+    from kitchen_sim.world import Pose
 
     out = Path(out)
     if not overwrite and out.exists():
@@ -715,6 +745,7 @@ def record_episode(
     video: str | None = ".gif",
     map_png: bool = True,
     stem: str | None = None,
+    max_steps: int = MAX_STEPS,
     overwrite: bool = False,
 ) -> dict[str, Any]:
     """Record one episode into a directory: ``<stem>.json``, the video and the map.
@@ -731,12 +762,13 @@ def record_episode(
         video: ``.gif``, ``.mp4`` or None for no video.
         map_png: Whether to draw the map.
         stem: File name stem; the kitchen's name if None.
+        max_steps: Truncate after this many actions.
         overwrite: Whether existing files may be replaced.
 
     Returns:
         ``{"kitchen", "episode", "video", "map", "frames", "summary"}`` with the paths written (or None).
     """
-    env = _kitchen_env(kitchen, env_config)
+    env = kitchen_env(kitchen, env_config)
     name = display_name(env.config["scene"])
     out = Path(out_dir)
     stem = stem or name
@@ -751,7 +783,7 @@ def record_episode(
             if p is not None and p.exists():
                 raise FileExistsError(f"{p} exists (pass --overwrite to replace it)")
     frames: list[np.ndarray] | None = [] if video else None
-    episode = run_episode(env, policy, source=source, seed=seed, frames=frames)
+    episode = run_episode(env, policy, source=source, seed=seed, max_steps=max_steps, frames=frames)
     write_episode(episode, paths["episode"], overwrite=overwrite)
     if video:
         from kitchen_sim.render import write_video

@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-top-down", action="store_true", help="video frames without the top-down view beside")
     p.add_argument("--seed", type=int, default=0, help="env seed, and the random policy's seed (default 0)")
     p.add_argument("--start", choices=("fixed", "random"), default="fixed", help="start pose (default fixed)")
-    p.add_argument("--max-steps", type=int, default=100, help="truncate after this many actions (default 100)")
+    p.add_argument("--max-steps", type=int, help="truncate after this many actions (default: the run's, or 100)")
     p.add_argument("--obs-mode", choices=("paper", "goal"), help="observation mode (a run's own by default)")
     p.add_argument("--interaction-target", choices=("nearest", "goal"), help="target rule (default nearest)")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
@@ -77,7 +77,8 @@ def _write_media(env: Any, episode: dict[str, Any], frames: list[Any] | None, ar
 def record_command(args: argparse.Namespace) -> int:
     """Record one episode."""
     from kitchen_sim.recording import (
-        _kitchen_env,
+        MAX_STEPS,
+        kitchen_env,
         load_run_policy,
         planner_policy,
         policy_source,
@@ -89,6 +90,9 @@ def record_command(args: argparse.Namespace) -> int:
     chosen = sum((args.run_dir is not None, args.planner, args.random))
     if chosen != 1:
         raise UsageError("record: give exactly one of RUN_DIR, --planner or --random")
+    args.max_steps_given = args.max_steps is not None
+    if args.max_steps is None:
+        args.max_steps = MAX_STEPS
     if args.max_steps <= 0:
         raise UsageError(f"--max-steps must be positive, got {args.max_steps}")
     if not args.out.lower().endswith(".json"):
@@ -96,16 +100,22 @@ def record_command(args: argparse.Namespace) -> int:
     _check_media(args.video, args.map)
     _check_outputs([args.out, args.video, args.map], args.overwrite)
     config: dict[str, Any] = {}
+    scene = args.kitchen
+    max_steps = args.max_steps
     if args.run_dir is not None:
         if not Path(args.run_dir).is_dir():
             raise UsageError(f"{args.run_dir}: no such run directory")
+        if args.obs_mode:
+            raise UsageError("--obs-mode: a run's policy acts in the observation mode it was trained with")
         loaded = load_run_policy(args.run_dir, args.kitchen)
         config.update(loaded.env_config)
+        scene = loaded.scene
+        max_steps = args.max_steps if args.max_steps_given else loaded.max_steps
     if args.obs_mode:
         config["obs_mode"] = args.obs_mode
     if args.interaction_target:
         config["interaction_target"] = args.interaction_target
-    env = _kitchen_env(args.kitchen, config)
+    env = kitchen_env(scene, config)
     try:
         if args.planner:
             from kitchen_sim.planner import plan
@@ -119,7 +129,7 @@ def record_command(args: argparse.Namespace) -> int:
             policy, source = loaded.act, {**policy_source(loaded.checkpoint), "run_dir": str(args.run_dir)}
         frames: list[Any] | None = [] if args.video else None
         episode = run_episode(env, policy, source=source, seed=args.seed, start=args.start,
-                              max_steps=args.max_steps, frames=frames, top_down=not args.no_top_down)
+                              max_steps=max_steps, frames=frames, top_down=not args.no_top_down)
         write_episode(episode, args.out, overwrite=args.overwrite)
         print(f"wrote {args.out}", file=sys.stderr)
         _write_media(env, episode, frames, args)

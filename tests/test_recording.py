@@ -1,0 +1,227 @@
+"""Episode files: golden replays, divergence detection, bad files, videos and the evaluate hook."""
+
+from __future__ import annotations
+
+import copy
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import imageio.v3 as iio
+import numpy as np
+import pytest
+
+from kitchen_sim.errors import EpisodeError
+from kitchen_sim.kitchens import KITCHEN_NAMES
+from kitchen_sim.recording import (
+    COMPARED_FIELDS,
+    FORMAT_VERSION,
+    dumps,
+    load_episode,
+    parse_episode,
+    random_policy,
+    record_episode,
+    replay,
+    replay_file,
+    write_episode,
+)
+
+ROOT = Path(__file__).resolve().parent.parent
+GOLDEN = ROOT / "tests" / "golden"
+REGENERATE = "python tests/golden/regenerate.py"
+
+
+def golden(name: str) -> dict:
+    path = GOLDEN / f"{name}.json"
+    assert path.is_file(), f"{path} is missing: run {REGENERATE} {name}"
+    return load_episode(path)
+
+
+def cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PYTHONPATH": str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    return subprocess.run([sys.executable, "-m", "kitchen_sim", *args], capture_output=True, text=True, env=env,
+                          cwd=cwd, timeout=120)
+
+
+def error_lines(stderr: str) -> list[str]:
+    return [line for line in stderr.splitlines() if line.startswith("kitchen-sim: error:")]
+
+
+@pytest.mark.parametrize("name", KITCHEN_NAMES)
+def test_golden_planner_episode_replays_identically(name: str) -> None:
+    episode = golden(name)
+    assert episode["source"]["kind"] == "planner"
+    assert episode["summary"]["success"]
+    assert episode["summary"]["actions"] == episode["source"]["optimal_actions"]
+    try:
+        result = replay(episode, where=str(GOLDEN / f"{name}.json"))
+    except EpisodeError as exc:
+        pytest.fail(f"{exc}\nif the kitchen was rebuilt on purpose, run {REGENERATE} {name} and review the diff")
+    assert result == {"steps": episode["summary"]["actions"], "identical": True, "first_divergence": None,
+                      "differing_steps": 0, "scene_changed": False}
+
+
+def _first_move(episode: dict) -> int:
+    return next(k for k, s in enumerate(episode["steps"]) if s["action"] in ("MoveAhead", "MoveBack"))
+
+
+def test_changing_one_action_diverges_at_that_step() -> None:
+    episode = golden("fridge-apple")
+    k = _first_move(episode)
+    edited = copy.deepcopy(episode)
+    # A turn instead of a move changes the pose after that step, whatever the scene looks like.
+    edited["steps"][k]["action"] = "RotateLeft"
+    result = replay(edited)
+    assert result["identical"] is False
+    div = result["first_divergence"]
+    assert div["step"] == k + 1
+    assert div["field"] in COMPARED_FIELDS
+    assert div["recorded"] == episode["steps"][k][div["field"]]
+    assert div["recorded"] != div["replayed"]
+
+
+def test_an_edited_recorded_field_is_reported_with_both_values() -> None:
+    episode = golden("lights-off")
+    edited = copy.deepcopy(episode)
+    edited["steps"][4]["reward"] = 0.25
+    result = replay(edited)
+    assert result["first_divergence"] == {"step": 5, "field": "reward", "recorded": 0.25,
+                                          "replayed": episode["steps"][4]["reward"]}
+    assert result["differing_steps"] == 1
+
+
+def test_changed_scene_is_refused_unless_forced(tmp_path: Path) -> None:
+    path = tmp_path / "stale.json"
+    episode = golden("grab-apple")
+    episode["scene_sha256"] = "0" * 64
+    write_episode(episode, path)
+    with pytest.raises(EpisodeError, match="changed since recording.*--force"):
+        replay_file(path)
+    result = replay_file(path, force=True)
+    assert result["scene_changed"] is True and result["identical"] is True
+
+
+def test_random_episode_with_failures_replays_identically() -> None:
+    policy = random_policy(3)
+    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.recording import run_episode
+
+    env = KitchenEnv("fridge-apple")
+    episode = run_episode(env, policy, source={"kind": "random", "seed": 3}, seed=3, max_steps=40)
+    env.close()
+    assert episode["summary"]["fails"] > 0
+    assert episode["summary"]["actions"] == len(episode["steps"]) == 40
+    assert episode["steps"][-1]["truncated"]
+    round_trip = parse_episode(dumps(episode))
+    assert round_trip == episode
+    assert replay(round_trip)["identical"] is True
+
+
+def _text(name: str) -> str:
+    return (GOLDEN / f"{name}.json").read_text()
+
+
+def _future(text: str) -> str:
+    doc = json.loads(text)
+    doc["version"] = FORMAT_VERSION + 1
+    return json.dumps(doc)
+
+
+def _edit_step(text: str, **fields: object) -> str:
+    doc = json.loads(text)
+    doc["steps"][0].update(fields)
+    return json.dumps(doc)
+
+
+def _unknown_kitchen(text: str) -> str:
+    doc = json.loads(text)
+    doc["kitchen"] = doc["env"]["scene"] = "moon-base"
+    return json.dumps(doc)
+
+
+BAD_FILES = {
+    "truncated": (lambda t: t[: len(t) // 2], "truncated"),
+    "corrupt": (lambda t: t.replace('"steps": [', '"steps": [}', 1), "corrupt JSON at line"),
+    "future-version": (_future, f"format version {FORMAT_VERSION + 1} is newer"),
+    "unknown-kitchen": (_unknown_kitchen, "unknown kitchen 'moon-base'"),
+    "wrong-type": (lambda t: _edit_step(t, action="Jump"), "steps[0].action"),
+    "not-an-episode": (lambda t: '{"hello": 1}', "not a kitchen_sim episode file"),
+}
+
+
+@pytest.mark.parametrize("kind", ["wrong-type", "not-an-episode"])
+def test_malformed_files_are_refused_in_process(kind: str) -> None:
+    damage, message = BAD_FILES[kind]
+    with pytest.raises(EpisodeError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        parse_episode(damage(_text("grab-apple")), "bad.json")
+
+
+@pytest.mark.parametrize("kind", ["truncated", "corrupt", "future-version", "unknown-kitchen"])
+def test_bad_episode_file_gives_one_clear_line_and_exit_2(kind: str, tmp_path: Path) -> None:
+    damage, message = BAD_FILES[kind]
+    path = tmp_path / f"{kind}.json"
+    path.write_text(damage(_text("open-fridge")))
+    proc = cli("replay", str(path), "--json")
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stdout == ""
+    assert "Traceback" not in proc.stderr
+    lines = error_lines(proc.stderr)
+    assert len(lines) == 1 and str(path) in lines[0] and message in lines[0], proc.stderr
+    assert proc.stderr.strip().splitlines()[-1] == lines[0]
+
+
+def test_record_and_replay_cli_round_trip_and_refuse_overwrite(tmp_path: Path) -> None:
+    out = tmp_path / "ep.json"
+    proc = cli("record", "--planner", "--kitchen", "grab-apple", "--out", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["summary"]["success"] and doc["source"]["kind"] == "planner"
+    before = out.read_bytes()
+    proc = cli("record", "--random", "--kitchen", "grab-apple", "--out", str(out))
+    assert proc.returncode == 2 and "exists" in error_lines(proc.stderr)[0] and "--overwrite" in proc.stderr
+    assert out.read_bytes() == before
+    proc = cli("replay", str(out), "--json")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["identical"] is True
+    edited = json.loads(before)
+    edited["steps"][0]["action"] = "RotateRight"
+    out.write_text(json.dumps(edited))
+    proc = cli("replay", str(out), "--json")
+    assert proc.returncode == 1
+    assert json.loads(proc.stdout)["first_divergence"]["step"] == 1
+
+
+def test_record_episode_writes_episode_video_and_map(tmp_path: Path) -> None:
+    from kitchen_sim.planner import plan
+    from kitchen_sim.recording import planner_policy
+
+    actions = plan("lights-off").actions
+    result = record_episode("lights-off", planner_policy(actions), tmp_path / "episodes",
+                            source={"kind": "planner", "optimal_actions": len(actions)})
+    assert result["summary"]["success"] and result["summary"]["actions"] == len(actions)
+    episode = load_episode(result["episode"])
+    frames = iio.imread(result["video"], index=None)[..., :3]
+    assert len(frames) == result["frames"] == len(actions) + 1
+    assert frames.shape[1:] == (270, 560, 3)
+    assert float(frames.std()) > 20.0, "the video looks blank"
+    camera = frames[:, :240, :320].astype(np.int16)
+    poses = [episode["start_state"]["pose"]] + [s["pose"] for s in episode["steps"]]
+    moved = [t for t in range(1, len(poses)) if poses[t] != poses[t - 1]]
+    assert moved
+    for t in moved:
+        assert np.abs(camera[t] - camera[t - 1]).mean() > 1.0, f"camera frame {t} equals frame {t - 1}"
+    png = Path(result["map"]).read_bytes()
+    assert png.startswith(b"\x89PNG")
+    with pytest.raises(FileExistsError):
+        record_episode("lights-off", planner_policy(actions), tmp_path / "episodes", source={"kind": "planner"})
+
+
+def test_mp4_without_the_video_extra_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    import kitchen_sim.render as render
+
+    monkeypatch.setattr(render.importlib.util, "find_spec", lambda name: None)
+    with pytest.raises(ValueError, match=r"kitchen-sim\[video\]"):
+        render.write_video(tmp_path / "a.mp4", [np.zeros((4, 4, 3), np.uint8)])
+    assert not (tmp_path / "a.mp4").exists()
