@@ -1,0 +1,170 @@
+"""Scene commands: ``scene new``, ``scene validate``, ``scene build`` and ``scene show``."""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import sys
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+from kitchen_sim.cli import UsageError, emit
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``scene`` command and its sub-commands.
+
+    Args:
+        sub: The subparsers to add to.
+    """
+    scene = sub.add_parser("scene", help="author kitchens: new, validate, build, show a scene spec")
+    verbs = scene.add_subparsers(dest="scene_command", required=True, parser_class=type(scene))
+
+    p = verbs.add_parser("new", help="write a commented template spec that validates and plans as it is")
+    p.add_argument("name", help="the kitchen name (letters, digits, '-', '_', '.')")
+    p.add_argument("--out", help="the spec file to write (default: NAME.toml)")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing file")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=new_command)
+
+    p = verbs.add_parser("validate", help="report every problem of a spec, each with its field path")
+    p.add_argument("spec", help="a .toml or .json scene spec")
+    p.add_argument("--no-plan", action="store_true", help="skip the planner check")
+    p.add_argument("--max-states", type=int, help="the planner's state budget (default: the planner's)")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=validate_command)
+
+    p = verbs.add_parser("build", help="compile a spec into URDFs, meshes and scene.json (atomically)")
+    p.add_argument("spec", help="a .toml or .json scene spec")
+    p.add_argument("--out", required=True, help="the scene directory to write")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing scene directory")
+    p.add_argument("--no-check", action="store_true", help="build without the geometric checks of validate")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=build_command)
+
+    p = verbs.add_parser("show", help="draw the kitchen from above, with the planner's optimal path")
+    p.add_argument("spec", help="a .toml or .json scene spec")
+    p.add_argument("--out", required=True, help="the PNG to write")
+    p.add_argument("--no-plan", action="store_true", help="draw without running the planner")
+    p.add_argument("--max-states", type=int, help="the planner's state budget (default: the planner's)")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=show_command)
+
+
+def new_command(args: argparse.Namespace) -> int:
+    """Write the template spec."""
+    from kitchen_sim.authoring import template
+    from kitchen_sim.files import write_text_atomically
+
+    text = template(args.name)
+    out = Path(args.out) if args.out else Path(f"{args.name}.toml")
+    if out.suffix != ".toml":
+        raise UsageError(f"--out {out}: the template is TOML, so the file must end in .toml")
+    if out.exists() and not args.overwrite:
+        raise UsageError(f"{out} exists (pass --overwrite to replace it)")
+    write_text_atomically(out, text)
+    emit(args, {"spec": str(out), "name": args.name},
+         f"wrote {out}\nnext: kitchen-sim scene validate {out}   (then: scene show, plan, train --kitchens {out})")
+    return 0
+
+
+def validate_command(args: argparse.Namespace) -> int:
+    """Validate a spec; exit 0 when it is valid (warnings allowed), 2 when not."""
+    from kitchen_sim.validate import validate_file
+
+    report = validate_file(args.spec, plan=not args.no_plan, max_states=_budget(args.max_states))
+    emit(args, report.to_json(), report.to_text())
+    return 0 if report.valid else 2
+
+
+def files_digest(files: Mapping[str, bytes]) -> str:
+    """Return one sha256 over a compiled file set, names and contents, to compare builds.
+
+    Args:
+        files: Relative path to content.
+
+    Returns:
+        The hex digest.
+    """
+    digest = hashlib.sha256()
+    for rel in sorted(files):
+        digest.update(rel.encode() + b"\0" + hashlib.sha256(files[rel]).digest())
+    return digest.hexdigest()
+
+
+def build_command(args: argparse.Namespace) -> int:
+    """Compile a spec into a scene directory."""
+    from kitchen_sim.compiler import compile_files, write_atomically
+    from kitchen_sim.spec import load_spec
+    from kitchen_sim.validate import validate_file
+
+    out = Path(args.out)
+    if out.exists():
+        if not args.overwrite:
+            raise UsageError(f"--out {out} exists (pass --overwrite to replace it)")
+        # Replacing swaps the whole directory, so refuse anything that is not a scene we built.
+        if not out.is_dir() or (any(out.iterdir()) and not (out / "scene.json").is_file()):
+            raise UsageError(f"--out {out} is not a scene directory (no scene.json); refusing to replace it")
+    if not args.no_check:
+        report = validate_file(args.spec, plan=False)
+        for problem in report.problems:
+            print(f"{args.spec}: {problem.severity}: {problem.field or '(file)'}: {problem.message}", file=sys.stderr)
+        if not report.valid:
+            first = report.errors[0]
+            raise UsageError(f"{args.spec}: {first.field or '(file)'}: {first.message} "
+                             f"({len(report.errors)} errors; nothing built)")
+    spec = load_spec(args.spec)
+    files = compile_files(spec, Path(args.spec).read_bytes())
+    write_atomically(files, out, overwrite=True)
+    doc = {"spec": args.spec, "out": str(out), "files": sorted(files), "sha256": files_digest(files)}
+    emit(args, doc, f"built {out}: {len(files)} files, sha256 {doc['sha256'][:16]}")
+    return 0
+
+
+def show_command(args: argparse.Namespace) -> int:
+    """Draw a kitchen from above."""
+    from kitchen_sim.compiler import compile_files, write_atomically
+    from kitchen_sim.maps import draw_map
+    from kitchen_sim.planner import PlanningError, plan
+    from kitchen_sim.spec import load_spec
+    from kitchen_sim.world import KitchenWorld
+
+    max_states = _budget(args.max_states)
+    if not str(args.out).endswith(".png"):
+        raise UsageError(f"--out {args.out}: the map is a PNG, so the file must end in .png")
+    spec = load_spec(args.spec)
+    with tempfile.TemporaryDirectory(prefix="kitchen-sim-show-") as tmp:
+        scene = write_atomically(compile_files(spec, Path(args.spec).read_bytes()), Path(tmp) / "scene")
+        optimal = None
+        note = ""
+        if not args.no_plan:
+            try:
+                optimal = plan(str(scene), max_states=max_states)
+            except PlanningError as exc:
+                note = f" (no plan: {exc})"
+                print(f"{args.spec}: warning: task: {exc}", file=sys.stderr)
+        world = KitchenWorld(scene)
+        try:
+            cells = len(world.reachable_cells())
+            title = f"{spec.name}: {cells} reachable cells" + (
+                f", optimal plan {optimal.length} actions" if optimal else "")
+            draw_map(world, args.out, optimal=optimal.poses if optimal else (),
+                     goal_types=[g.object for g in spec.task], title=title)
+        finally:
+            world.close()
+    doc = {"spec": args.spec, "out": str(args.out), "reachable_cells": cells,
+           "optimal_actions": optimal.length if optimal else None}
+    emit(args, doc, f"wrote {args.out}: {cells} reachable cells"
+         + (f", optimal plan {optimal.length} actions" if optimal else note))
+    return 0
+
+
+def _budget(max_states: int | None) -> int:
+    from kitchen_sim.planner import DEFAULT_MAX_STATES
+
+    if max_states is None:
+        return DEFAULT_MAX_STATES
+    if max_states <= 0:
+        raise UsageError(f"--max-states must be positive, got {max_states}")
+    return max_states
