@@ -1,0 +1,168 @@
+"""The training config: one dataclass whose defaults are the paper's Algorithm 2.
+
+A run is a pure function of its config: the same config gives the same ``metrics.csv`` and the same
+weights, and the run writes only into its own directory. The config is saved as ``config.json``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+PROTOCOLS = ("per-kitchen", "multitask")
+OBS_MODES = ("paper", "goal")
+START_MODES = ("fixed", "random")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Everything a training run depends on."""
+
+    kitchens: tuple[str, ...] = ("grab-apple", "lights-off", "coffee-on", "open-fridge", "fridge-apple")
+    """Kitchens to train on, in order: bundled names or scene spec paths."""
+
+    protocol: str = "per-kitchen"
+    """``per-kitchen`` (Algorithm 2: a fresh network per kitchen) or ``multitask`` (one goal-conditioned
+    network over all kitchens, their episodes interleaved round-robin)."""
+
+    obs_mode: str = "paper"
+    """Observation vector: ``paper`` (255 floats, Algorithm 1) or ``goal`` (301, adds heading, held type
+    and the current sub-goal). ``multitask`` needs ``goal``, since the task must be in the observation."""
+
+    seed: int = 0
+    """Seeds torch (network initialisation) and the numpy generator behind exploration, replay sampling
+    and env resets."""
+
+    episodes: int = 2000
+    """N: the most episodes per kitchen (multitask: per kitchen, so the run's cap is N x kitchens)."""
+
+    max_steps: int = 100
+    """M: actions per episode before it is truncated (truncation still bootstraps)."""
+
+    gamma: float = 0.99
+    """Discount factor."""
+
+    tau: float = 0.002
+    """Soft target update, applied after every gradient step: target <- (1 - tau) target + tau online."""
+
+    eps_start: float = 0.9
+    """Exploration rate at step 0."""
+
+    eps_end: float = 0.003
+    """Exploration rate the schedule decays towards."""
+
+    eps_decay: float = 1000.0
+    """Decay constant in steps: eps = end + (start - end) exp(-t / decay), t counting this network's steps."""
+
+    batch_size: int = 64
+    """Minibatch size, drawn uniformly from the replay buffer."""
+
+    buffer_size: int = 10_000
+    """Replay capacity in transitions; the oldest are overwritten."""
+
+    learning_starts: int = 64
+    """Env steps stored before the first gradient step (one batch, as in the paper's code)."""
+
+    lr: float = 1e-4
+    """Adam learning rate (amsgrad, as in the paper's code)."""
+
+    hidden: tuple[int, ...] = (64, 64)
+    """Hidden layer widths of the ReLU MLP."""
+
+    train_start: str = "fixed"
+    """Where training episodes start: ``fixed`` (the kitchen's start pose, as in the paper) or ``random``
+    (a random reachable cell and heading, an exploration aid). Evaluation always starts fixed."""
+
+    until_optimal: bool = False
+    """End a kitchen's training once the greedy policy completes the task in the planner's optimal number
+    of actions with zero fails, ``patience`` evaluations in a row (multitask: every kitchen at once)."""
+
+    patience: int = 3
+    """Consecutive optimal evaluations that end training under ``until_optimal``."""
+
+    eval_interval: int = 1
+    """Episodes (multitask: rounds over all kitchens) between greedy evaluations from the fixed start.
+    An evaluation is a single deterministic rollout of at most ``max_steps`` forward passes."""
+
+    checkpoint_interval: int = 50
+    """Episodes between resumable checkpoints (one is also written when a kitchen ends)."""
+
+    extra: dict[str, Any] = field(default_factory=dict)
+    """Free-form notes kept with the run (sweep ids and the like); training ignores them."""
+
+    def __post_init__(self) -> None:
+        """Check every field, naming the one at fault."""
+        if self.protocol not in PROTOCOLS:
+            raise ValueError(f"protocol: {self.protocol!r} is not one of {', '.join(PROTOCOLS)}")
+        if self.obs_mode not in OBS_MODES:
+            raise ValueError(f"obs_mode: {self.obs_mode!r} is not one of {', '.join(OBS_MODES)}")
+        if self.protocol == "multitask" and self.obs_mode != "goal":
+            raise ValueError("obs_mode: the multitask protocol needs obs_mode='goal' (the task must be observed)")
+        if self.train_start not in START_MODES:
+            raise ValueError(f"train_start: {self.train_start!r} is not one of {', '.join(START_MODES)}")
+        if not self.kitchens:
+            raise ValueError("kitchens: at least one kitchen is needed")
+        if len(set(self.kitchens)) != len(self.kitchens):
+            raise ValueError(f"kitchens: duplicate entries in {list(self.kitchens)}")
+        for name in ("episodes", "max_steps", "batch_size", "buffer_size", "patience", "eval_interval",
+                     "checkpoint_interval"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
+        if self.learning_starts < self.batch_size:
+            raise ValueError(f"learning_starts: must be at least batch_size ({self.batch_size})")
+        if self.buffer_size < self.batch_size:
+            raise ValueError(f"buffer_size: must be at least batch_size ({self.batch_size})")
+        if not 0 <= self.gamma <= 1 or not 0 < self.tau <= 1:
+            raise ValueError("gamma must lie in [0, 1] and tau in (0, 1]")
+
+    def to_json(self) -> dict[str, Any]:
+        """Return the config as a JSON-serialisable dict (tuples become lists)."""
+        doc = dataclasses.asdict(self)
+        doc["kitchens"] = list(self.kitchens)
+        doc["hidden"] = list(self.hidden)
+        return doc
+
+    @classmethod
+    def from_json(cls, doc: dict[str, Any]) -> TrainConfig:
+        """Build a config from `to_json`'s output.
+
+        Args:
+            doc: The dict, as read from ``config.json``.
+
+        Returns:
+            The config.
+
+        Raises:
+            ValueError: For an unknown field or a bad value.
+        """
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(doc) - names)
+        if unknown:
+            raise ValueError(f"config: unknown field(s) {', '.join(unknown)}")
+        values = dict(doc)
+        for key in ("kitchens", "hidden"):
+            if key in values:
+                values[key] = tuple(values[key])
+        return cls(**values)
+
+    def digest(self) -> str:
+        """Return a short hash of the config, which checkpoints carry to detect a mismatched run."""
+        text = json.dumps(self.to_json(), sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def epsilon(config: TrainConfig, t: int) -> float:
+    """Return the exploration rate after ``t`` env steps of one network.
+
+    Args:
+        config: The run's config.
+        t: Env steps taken so far by this network.
+
+    Returns:
+        eps = end + (start - end) exp(-t / decay).
+    """
+    return config.eps_end + (config.eps_start - config.eps_end) * math.exp(-t / config.eps_decay)

@@ -1,0 +1,74 @@
+"""Loading a trained policy as a plain function from an observation to an action."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import torch
+
+from agent.checkpoint import load_checkpoint
+from agent.qnetwork import QNetwork
+from agent.rundir import kitchen_names, policy_path, read_config
+from kitchen_sim.encoding import obs_size
+from kitchen_sim.errors import CheckpointError
+
+POLICY_KIND = "policy"
+
+
+def load_network(run_dir: str | os.PathLike[str], kitchen: str) -> tuple[QNetwork, dict[str, Any]]:
+    """Load the Q-network that acts in a kitchen of a run.
+
+    Args:
+        run_dir: The run directory.
+        kitchen: A kitchen of the run, by short name (``grab-apple``, or a spec file's stem).
+
+    Returns:
+        ``(network, meta)``, the network in eval mode.
+
+    Raises:
+        CheckpointError: If the kitchen is not in the run, or the checkpoint is missing, corrupt or
+            does not match the run's config.
+    """
+    config = read_config(run_dir)
+    names = kitchen_names(config)
+    if kitchen not in names:
+        raise CheckpointError(f"{run_dir}: kitchen {kitchen!r} is not in this run (it has {', '.join(names)})")
+    path = policy_path(run_dir, config, kitchen)
+    state, meta = load_checkpoint(path, kind=POLICY_KIND)
+    expected = obs_size(config.obs_mode)
+    if meta.get("obs_dim") != expected or meta.get("config_digest") != config.digest():
+        raise CheckpointError(f"{path}: does not match {run_dir}/config.json (obs_dim {meta.get('obs_dim')}, "
+                              f"expected {expected}; config digest {meta.get('config_digest')}, "
+                              f"expected {config.digest()})")
+    network = QNetwork(meta["obs_dim"], meta["n_actions"], tuple(meta["hidden"]))
+    try:
+        network.load_state_dict(state["online"])
+    except (RuntimeError, KeyError) as exc:
+        raise CheckpointError(f"{path}: weights do not fit the network ({str(exc).splitlines()[0]})") from exc
+    network.eval()
+    return network, meta
+
+
+def load_policy(run_dir: str | os.PathLike[str], kitchen: str) -> Callable[[np.ndarray], int]:
+    """Load the greedy policy that acts in a kitchen of a run.
+
+    Args:
+        run_dir: The run directory.
+        kitchen: A kitchen of the run, by short name.
+
+    Returns:
+        ``policy(obs) -> action index``: argmax of the Q-values, for observations of the run's ``obs_mode``.
+
+    Raises:
+        CheckpointError: As `load_network`.
+    """
+    network, _ = load_network(run_dir, kitchen)
+
+    @torch.inference_mode()
+    def policy(obs: np.ndarray) -> int:
+        return int(network(torch.as_tensor(obs, dtype=torch.float32)).argmax())
+
+    return policy

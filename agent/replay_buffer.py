@@ -1,0 +1,122 @@
+"""A preallocated replay buffer that keeps termination apart from truncation."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import torch
+
+
+class Batch(NamedTuple):
+    """A minibatch of transitions, as torch tensors.
+
+    Attributes:
+        obs: ``[B, obs_dim]`` float32.
+        actions: ``[B]`` int64.
+        rewards: ``[B]`` float32.
+        next_obs: ``[B, obs_dim]`` float32.
+        terminated: ``[B]`` float32, 1 where the episode ended by completing the task (no bootstrap).
+        truncated: ``[B]`` float32, 1 where the step limit cut the episode (it still bootstraps).
+    """
+
+    obs: torch.Tensor
+    actions: torch.Tensor
+    rewards: torch.Tensor
+    next_obs: torch.Tensor
+    terminated: torch.Tensor
+    truncated: torch.Tensor
+
+
+class ReplayBuffer:
+    """A ring buffer of transitions, written in place and sampled uniformly.
+
+    The storage is numpy arrays with torch views sharing their memory, so `add` is a few numpy row
+    writes and `sample` is one fancy index per field, with no allocation besides the batch itself.
+
+    Args:
+        capacity: Most transitions kept; the oldest are overwritten.
+        obs_dim: Observation length.
+    """
+
+    FIELDS = ("obs", "actions", "rewards", "next_obs", "terminated", "truncated")
+
+    def __init__(self, capacity: int, obs_dim: int) -> None:
+        self.capacity = capacity
+        self.obs_dim = obs_dim
+        self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
+        self.next_obs = np.zeros((capacity, obs_dim), dtype=np.float32)
+        self.actions = np.zeros(capacity, dtype=np.int64)
+        self.rewards = np.zeros(capacity, dtype=np.float32)
+        self.terminated = np.zeros(capacity, dtype=np.float32)
+        self.truncated = np.zeros(capacity, dtype=np.float32)
+        self._views = {name: torch.from_numpy(getattr(self, name)) for name in self.FIELDS}
+        self.pos = 0
+        self.size = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, terminated: bool,
+            truncated: bool) -> None:
+        """Store one transition, overwriting the oldest when full.
+
+        Args:
+            obs: The observation the action was taken in.
+            action: The action index.
+            reward: The reward received.
+            next_obs: The observation after the action.
+            terminated: Whether the task was completed (the bootstrap stops).
+            truncated: Whether the step limit ended the episode here.
+        """
+        i = self.pos
+        self.obs[i] = obs
+        self.next_obs[i] = next_obs
+        self.actions[i] = action
+        self.rewards[i] = reward
+        self.terminated[i] = terminated
+        self.truncated[i] = truncated
+        self.pos = (i + 1) % self.capacity
+        self.size = min(self.size + 1, self.capacity)
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> Batch:
+        """Draw a minibatch uniformly, with replacement.
+
+        Args:
+            batch_size: B.
+            rng: The run's generator (sampling is part of the run's seeded stream).
+
+        Returns:
+            The batch.
+        """
+        index = torch.from_numpy(rng.integers(0, self.size, batch_size))
+        views = self._views
+        return Batch(*(views[name].index_select(0, index) for name in self.FIELDS))
+
+    def state_dict(self) -> dict[str, torch.Tensor]:
+        """Return the filled part of the buffer as tensors, plus its write position."""
+        state = {name: self._views[name][: self.size].clone() for name in self.FIELDS}
+        state["pos"] = torch.tensor(self.pos)
+        return state
+
+    def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
+        """Restore `state_dict`'s output.
+
+        Args:
+            state: The tensors.
+
+        Raises:
+            ValueError: If the shapes do not fit this buffer.
+        """
+        size = int(state["obs"].shape[0])
+        if size > self.capacity or state["obs"].shape[1:] != (self.obs_dim,):
+            raise ValueError(f"replay buffer of shape {tuple(state['obs'].shape)} does not fit capacity "
+                             f"{self.capacity} x obs_dim {self.obs_dim}")
+        for name in self.FIELDS:
+            if int(state[name].shape[0]) != size:
+                raise ValueError(f"replay buffer field {name} has {state[name].shape[0]} rows, expected {size}")
+            self._views[name][:size] = state[name]
+        self.size = size
+        self.pos = int(state["pos"])
+        if not 0 <= self.pos < self.capacity:
+            raise ValueError(f"replay buffer position {self.pos} is outside capacity {self.capacity}")

@@ -1,0 +1,71 @@
+"""The run directory's layout: where each file of a training run lives.
+
+```
+runs/<run>/
+  config.json                  the TrainConfig, complete
+  metrics.csv                  one row per training episode
+  eval.json                    greedy evaluation against the planner, plus training summaries
+  checkpoints/state.pt         the latest resumable state (networks, optimiser, buffer, RNG, counters)
+  checkpoints/policy-<k>.pt    per-kitchen protocol: the best greedy policy of kitchen k
+  checkpoints/policy.pt        multitask protocol: the best greedy policy over all kitchens
+  plots/                       the paper's Figures 2-5
+```
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from agent.config import TrainConfig
+from kitchen_sim.errors import CheckpointError
+from kitchen_sim.kitchens import display_name
+
+CONFIG = "config.json"
+METRICS = "metrics.csv"
+EVAL = "eval.json"
+STATE = "checkpoints/state.pt"
+PLOTS = "plots"
+
+
+def kitchen_names(config: TrainConfig) -> list[str]:
+    """Return the short names of the config's kitchens (bundled name or spec file stem)."""
+    return [display_name(k) for k in config.kitchens]
+
+
+def policy_path(run_dir: str | os.PathLike[str], config: TrainConfig, kitchen: str) -> Path:
+    """Return the policy checkpoint that acts in a kitchen.
+
+    Args:
+        run_dir: The run directory.
+        config: The run's config.
+        kitchen: A short kitchen name from `kitchen_names`.
+
+    Returns:
+        The ``.pt`` path.
+    """
+    if config.protocol == "multitask":
+        return Path(run_dir) / "checkpoints" / "policy.pt"
+    return Path(run_dir) / "checkpoints" / f"policy-{kitchen}.pt"
+
+
+def read_config(run_dir: str | os.PathLike[str]) -> TrainConfig:
+    """Read a run's ``config.json``.
+
+    Args:
+        run_dir: The run directory.
+
+    Returns:
+        The config.
+
+    Raises:
+        CheckpointError: If the directory is not a run or its config is unreadable.
+    """
+    path = Path(run_dir) / CONFIG
+    if not path.is_file():
+        raise CheckpointError(f"{run_dir}: not a training run (no {CONFIG})")
+    try:
+        return TrainConfig.from_json(json.loads(path.read_text()))
+    except (ValueError, TypeError) as exc:
+        raise CheckpointError(f"{path}: {exc}") from exc
