@@ -85,11 +85,27 @@ class Camera:
         fov_deg: Field of view in degrees, both horizontally and vertically.
         visibility_distance: Metres.
         height: Camera height above the floor, metres.
+        pitch_deg: Downward tilt in degrees, so that the floor in front of the robot is in view (a level
+            camera at 1.2 m could never see an object within reach on the floor).
     """
 
     fov_deg: float = 90.0
     visibility_distance: float = 2.0
     height: float = 1.2
+    pitch_deg: float = 30.0
+
+    def axes(self, heading: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the camera's forward, left and up unit vectors at a heading.
+
+        Args:
+            heading: Heading index.
+
+        Returns:
+            Three (3,) vectors.
+        """
+        fx, fy = HEADING_VECTORS[heading]
+        c, s = math.cos(math.radians(self.pitch_deg)), math.sin(math.radians(self.pitch_deg))
+        return (np.array([fx * c, fy * c, -s]), np.array([-fy, fx, 0.0]), np.array([fx * s, fy * s, c]))
 
     def in_view(self, eye: np.ndarray, heading: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return which points lie in the field of view and range, and their distances.
@@ -102,18 +118,16 @@ class Camera:
         Returns:
             A boolean mask (N,) and the distances (N,).
         """
-        fx, fy = HEADING_VECTORS[heading]
+        forward_axis, left_axis, up_axis = self.axes(heading)
         d = points - eye
-        forward = d[:, 0] * fx + d[:, 1] * fy
-        lateral = d[:, 1] * fx - d[:, 0] * fy
+        forward = d @ forward_axis
         dist = np.sqrt(np.einsum("ij,ij->i", d, d))
         limit = forward * math.tan(math.radians(self.fov_deg) / 2)
-        mask = (forward > 1e-6) & (np.abs(lateral) <= limit) & (np.abs(d[:, 2]) <= limit)
+        mask = (forward > 1e-6) & (np.abs(d @ left_axis) <= limit) & (np.abs(d @ up_axis) <= limit)
         mask &= dist <= self.visibility_distance
         return mask, dist
 
-    @staticmethod
-    def angle_to(eye: np.ndarray, heading: int, point: np.ndarray) -> float:
+    def angle_to(self, eye: np.ndarray, heading: int, point: np.ndarray) -> float:
         """Return the angle between the view direction and the direction to a point.
 
         Args:
@@ -124,9 +138,8 @@ class Camera:
         Returns:
             Radians in [0, pi].
         """
-        fx, fy = HEADING_VECTORS[heading]
         d = point - eye
         norm = float(np.linalg.norm(d))
         if norm == 0:
             return 0.0
-        return math.acos(max(-1.0, min(1.0, (d[0] * fx + d[1] * fy) / norm)))
+        return math.acos(max(-1.0, min(1.0, float(d @ self.axes(heading)[0]) / norm)))

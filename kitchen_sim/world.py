@@ -161,6 +161,9 @@ class KitchenWorld:
         self.room = self._load_urdf(self.scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0)
         self._uid_to_name[self.room] = "wall"
         self._movable: list[str] = []
+        # Poses of movable bodies as the world last set them: the exact values snapshots carry, since
+        # PyBullet's read-back of a quaternion can differ from what was set in the last bit.
+        self._body_poses: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
         for k, body in enumerate(self.manifest["bodies"]):
             where = f"{self.scene_dir / MANIFEST}: bodies[{k}]"
             try:
@@ -171,6 +174,8 @@ class KitchenWorld:
                 raise SceneError(f"{where}: malformed body entry ({exc})") from None
             self._uid_to_name[uid] = ident
             if body["pickupable"]:
+                pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
+                self._body_poses[ident] = (tuple(round(v, ROUND) for v in pos), tuple(round(v, ROUND) for v in quat))
                 pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
                 pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, 0xFF, physicsClientId=c)
                 self._movable.append(ident)
@@ -381,7 +386,7 @@ class KitchenWorld:
                     d = float(dist[k])
                     if d < best.get(oid, math.inf):
                         best[oid] = d
-        sightings = [Sighting(oid, round(d, 6), round(Camera.angle_to(eye, pose.heading, self.objects[oid].center), 6))
+        sightings = [Sighting(oid, round(d, 6), round(self.camera.angle_to(eye, pose.heading, self.objects[oid].center), 6))
                      for oid, d in sorted(best.items())]
         if self.held is not None:
             sightings.append(Sighting(self.held, 0.0, 0.0))
@@ -403,12 +408,8 @@ class KitchenWorld:
         c = self._client
         joints = tuple(round(pybullet.getJointState(o.uid, 0, physicsClientId=c)[0], ROUND)
                        for o in (self.objects[k] for k in self._order) if o.openable)
-        positions = []
-        for name in self._movable:
-            uid = self._uid_of(name)
-            pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
-            positions.append((tuple(round(v, ROUND) for v in pos), tuple(round(v, ROUND) for v in quat)))
-        self._geom_sig = self._intern("geometry", (joints, self.held, tuple(positions)))
+        positions = tuple(self._body_poses[name] for name in self._movable)
+        self._geom_sig = self._intern("geometry", (joints, self.held, positions))
         self._update_switches()
 
     def _update_switches(self) -> None:
@@ -478,9 +479,8 @@ class KitchenWorld:
             return Outcome(False, f"{object_id} is not pickupable", object_id)
         if object_id not in self.percept().reachable:
             return Outcome(False, f"{object_id} is not reachable", object_id)
-        c = self._client
-        pybullet.resetBasePositionAndOrientation(obj.uid, PARK, (0, 0, 0, 1), physicsClientId=c)
-        pybullet.performCollisionDetection(physicsClientId=c)
+        self._set_body_pose(object_id, PARK, (0.0, 0.0, 0.0, 1.0))
+        pybullet.performCollisionDetection(physicsClientId=self._client)
         obj.states["isPickedUp"] = True
         self.held = object_id
         self._changed()
@@ -512,17 +512,24 @@ class KitchenWorld:
         pybullet.resetBasePositionAndOrientation(obj.uid, (tx, ty, hit[3][2] + half + 0.002), (0, 0, 0, 1),
                                                  physicsClientId=c)
         if self._contacts(obj.uid, -1, set()):
-            pybullet.resetBasePositionAndOrientation(obj.uid, PARK, (0, 0, 0, 1), physicsClientId=c)
+            self._set_body_pose(obj.id, PARK, (0.0, 0.0, 0.0, 1.0))
             pybullet.performCollisionDetection(physicsClientId=c)
             return Outcome(False, "no free space in front", obj.id)
-        self._settle(obj.uid)
+        self._settle(obj.id)
         obj.states["isPickedUp"] = False
         self.held = None
         self._changed()
         return Outcome(True, target=obj.id)
 
-    def _settle(self, uid: int) -> None:
+    def _set_body_pose(self, name: str, pos: tuple[float, ...], quat: tuple[float, ...]) -> None:
+        pos = tuple(round(float(v), ROUND) for v in pos)
+        quat = tuple(round(float(v), ROUND) for v in quat)
+        self._body_poses[name] = (pos, quat)
+        pybullet.resetBasePositionAndOrientation(self._uid_of(name), pos, quat, physicsClientId=self._client)
+
+    def _settle(self, name: str) -> None:
         c = self._client
+        uid = self._uid_of(name)
         pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
         pybullet.setTimeStep(SETTLE_DT, physicsClientId=c)
         pybullet.changeDynamics(uid, -1, mass=0.2, rollingFriction=0.01, spinningFriction=0.01,
@@ -532,9 +539,7 @@ class KitchenWorld:
             pybullet.stepSimulation(physicsClientId=c)
         pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
         pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
-        pos = tuple(round(v, ROUND) for v in pos)
-        quat = tuple(round(v, ROUND) for v in quat)
-        pybullet.resetBasePositionAndOrientation(uid, pos, quat, physicsClientId=c)
+        self._set_body_pose(name, pos, quat)
         pybullet.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
 
     def set_door(self, object_id: str, open_: bool) -> Outcome:
@@ -603,10 +608,8 @@ class KitchenWorld:
             ``{"pose": [i, j, heading], "held", "joints", "bodies", "states"}``.
         """
         c = self._client
-        bodies = {}
-        for name in self._movable:
-            pos, quat = pybullet.getBasePositionAndOrientation(self._uid_of(name), physicsClientId=c)
-            bodies[name] = {"position": list(pos), "orientation": list(quat)}
+        bodies = {name: {"position": list(pos), "orientation": list(quat)}
+                  for name, (pos, quat) in self._body_poses.items()}
         return {
             "pose": [self.pose.i, self.pose.j, self.pose.heading],
             "held": self.held,
@@ -632,8 +635,9 @@ class KitchenWorld:
             if held is not None and held not in self.objects:
                 raise ValueError(f"held object {held!r} is not in {self.name}")
             for name, body in state["bodies"].items():
-                pybullet.resetBasePositionAndOrientation(self._uid_of(name), body["position"], body["orientation"],
-                                                         physicsClientId=c)
+                if name not in self._body_poses:
+                    raise ValueError(f"{name!r} is not a movable body of {self.name}")
+                self._set_body_pose(name, tuple(body["position"]), tuple(body["orientation"]))
             for name, angle in state["joints"].items():
                 obj = self.objects[name]
                 pybullet.resetJointState(obj.uid, obj.door_joint, float(angle), physicsClientId=c)

@@ -1,0 +1,36 @@
+"""Env throughput: random policy on the five bundled kitchens, uncached vs cached, in one process.
+
+Run: python benchmarks/env_throughput.py [--steps N] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from kitchen_sim.bench import run_env_bench
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--steps", type=int, default=30_000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args()
+    doc = run_env_bench(steps=args.steps, seed=args.seed)
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return
+    kitchens = list(doc["modes"]["uncached"]["per_kitchen"])
+    print(f"{'mode':<18}" + "".join(f"{k:>14}" for k in kitchens) + f"{'all':>14}")
+    for mode, fig in doc["modes"].items():
+        print(f"{mode:<18}" + "".join(f"{fig['per_kitchen'][k]:>14,.0f}" for k in kitchens)
+              + f"{fig['steps_per_s']:>14,.0f}")
+    base = doc["modes"]["uncached"]["steps_per_s"]
+    print(f"cached/uncached through gymnasium.make: {doc['modes']['cached_make']['steps_per_s'] / base:.1f}x")
+    for name, figure in doc["anchors"].items():
+        print(f"anchor: {name}: {figure} steps/s")
+
+
+if __name__ == "__main__":
+    main()

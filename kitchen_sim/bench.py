@@ -1,0 +1,72 @@
+"""Env throughput: a random policy on every bundled kitchen, uncached and cached, in one process."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import gymnasium
+import numpy as np
+
+from kitchen_sim.env import KitchenEnv
+from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
+
+EPISODE_STEPS = 100
+ANCHORS = {
+    "AI2-THOR (iTHOR), 1 process": "13-22",
+    "MiniGrid, one core here": "7,000-10,700",
+    "trivial dict-lookup env through gymnasium.make, here": "260,000-280,000",
+}
+
+
+def _run(env: Any, actions: np.ndarray, seed: int, unwrapped: bool) -> float:
+    """Step a random policy and return steps per second."""
+    env.reset(seed=seed)
+    steps_in_episode = 0
+    start = time.perf_counter()
+    for a in actions:
+        _, _, terminated, truncated, _ = env.step(int(a))
+        steps_in_episode += 1
+        if terminated or truncated or (unwrapped and steps_in_episode == EPISODE_STEPS):
+            env.reset()
+            steps_in_episode = 0
+    return len(actions) / (time.perf_counter() - start)
+
+
+def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] = KITCHEN_NAMES) -> dict[str, Any]:
+    """Measure env steps/s three ways on each kitchen.
+
+    ``uncached`` asks PyBullet on every step. ``cached_make`` and ``cached_unwrapped`` first warm
+    the cache with one random run (a different seed), then time a fresh random run, so the figure
+    is what a training run sees once it has explored: repeated visits are look-ups, new states
+    (objects dropped in new places, for example) still cost physics.
+
+    Args:
+        steps: Timed steps per kitchen and mode.
+        seed: Seed of the timed action sequences.
+        kitchens: The kitchens to run.
+
+    Returns:
+        ``{"steps_per_kitchen", "modes": {mode: {"steps_per_s", "per_kitchen"}}, "anchors"}``.
+    """
+    rng = np.random.default_rng(seed)
+    modes: dict[str, dict[str, Any]] = {m: {"per_kitchen": {}} for m in ("uncached", "cached_make", "cached_unwrapped")}
+    for name in kitchens:
+        actions = rng.integers(12, size=steps)
+        warm = np.random.default_rng(seed + 1000).integers(12, size=steps)
+        raw = KitchenEnv(name, cache=False)
+        modes["uncached"]["per_kitchen"][name] = _run(raw, actions[: max(1, steps // 5)], seed, True)
+        raw.close()
+        made = gymnasium.make(BUNDLED[name].env_id)
+        _run(made, warm, seed + 1000, False)
+        modes["cached_make"]["per_kitchen"][name] = _run(made, actions, seed, False)
+        made.close()
+        plain = KitchenEnv(name)
+        _run(plain, warm, seed + 1000, True)
+        modes["cached_unwrapped"]["per_kitchen"][name] = _run(plain, actions, seed, True)
+        plain.close()
+    for fig in modes.values():
+        rates = list(fig["per_kitchen"].values())
+        # The harmonic mean is the rate of running the kitchens one after another.
+        fig["steps_per_s"] = len(rates) / sum(1.0 / r for r in rates)
+    return {"steps_per_kitchen": steps, "seed": seed, "modes": modes, "anchors": ANCHORS}

@@ -1,0 +1,36 @@
+"""Shared fixtures: worlds and envs are costly to build, so tests reuse them per module."""
+
+from __future__ import annotations
+
+import pytest
+
+from kitchen_sim.planner import plan
+from kitchen_sim.world import KitchenWorld
+
+
+@pytest.fixture(scope="session")
+def plans():
+    """Optimal plans of the bundled kitchens, computed once."""
+    cache = {}
+
+    def get(name: str):
+        if name not in cache:
+            cache[name] = plan(name)
+        return cache[name]
+
+    return get
+
+
+@pytest.fixture
+def world_factory():
+    """Build worlds and close them after the test."""
+    made = []
+
+    def make(name: str, **kwargs) -> KitchenWorld:
+        world = KitchenWorld(name, **kwargs)
+        made.append(world)
+        return world
+
+    yield make
+    for world in made:
+        world.close()

@@ -1,0 +1,294 @@
+"""Physics of KitchenWorld on the real bundled kitchens: each assertion fails if the physics is wrong."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import numpy as np
+import pytest
+
+from kitchen_sim.bullet import pybullet
+from kitchen_sim.env import KitchenEnv
+from kitchen_sim.errors import SceneError, SpecError, UnknownKitchenError
+from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene
+from kitchen_sim.world import RAY_MASK, KitchenWorld, Pose
+
+TABLE1 = {"grab-apple": 399, "lights-off": 690, "coffee-on": 532, "open-fridge": 360, "fridge-apple": 399}
+
+
+def _poses(world: KitchenWorld):
+    for i, j in sorted(world.reachable_cells()):
+        for h in range(4):
+            yield Pose(i, j, h)
+
+
+def _goto_plan_step(name: str, plans, upto_action: str) -> KitchenEnv:
+    """An env that has followed the optimal plan up to (not including) the first given action."""
+    env = KitchenEnv(name)
+    env.reset(seed=0)
+    for action in plans(name).actions:
+        if action.name == upto_action:
+            break
+        env.step(action)
+    return env
+
+
+@pytest.mark.parametrize("name", KITCHEN_NAMES)
+def test_reachable_cells_match_table1(world_factory, name):
+    count = len(world_factory(name).reachable_cells())
+    assert abs(count - TABLE1[name]) <= 0.02 * TABLE1[name], (name, count)
+
+
+def test_wall_blocks_move(world_factory):
+    world = world_factory("grab-apple")
+    world.pose = Pose(1, 10, 2)  # x = 0.25 m, facing the west wall at x = 0
+    assert (1, 10) in world.reachable_cells()
+    outcome = world.move(-1, 0)
+    assert not outcome.ok and outcome.reason == "collision"
+    assert world.pose == Pose(1, 10, 2)
+    # The wall is what blocks: with the room body moved away, the same cell is free.
+    world.cache = False
+    pybullet.resetBasePositionAndOrientation(world.room, (50, 50, 0), (0, 0, 0, 1), physicsClientId=world.client)
+    assert not world.collides((0, 10))
+
+
+def test_cabinet_hides_object_behind_it(world_factory):
+    world = world_factory("lights-off", cache=False)
+    pose = Pose(21, 24, 2)  # facing west along the north wall, cabinet-1 between the robot and the sink
+    sink = world.objects["sink"]
+    in_view, dist = world.camera.in_view(world.eye(pose), pose.heading, sink.samples)
+    assert in_view.all() and (dist <= world.camera.visibility_distance).all()
+    assert "sink" not in [s.object_id for s in world.percept(pose).visible]
+    rays = pybullet.rayTestBatch([world.eye(pose).tolist()] * 9, sink.samples.tolist(), collisionFilterMask=RAY_MASK,
+                                 physicsClientId=world.client)
+    assert {r[0] for r in rays} == {world.objects["cabinet-1"].uid}
+    pybullet.resetBasePositionAndOrientation(world.objects["cabinet-1"].uid, (50, 50, 0), (0, 0, 0, 1),
+                                             physicsClientId=world.client)
+    assert "sink" in [s.object_id for s in world.percept(pose).visible]
+
+
+def test_partly_hidden_object_still_counts(world_factory):
+    world = world_factory("coffee-on")
+    found = []
+    for pose in _poses(world):
+        eye = world.eye(pose)
+        for sighting in world.percept(pose).visible:
+            obj = world.objects[sighting.object_id]
+            mask, _ = world.camera.in_view(eye, pose.heading, obj.samples)
+            targets = obj.samples[mask]
+            rays = pybullet.rayTestBatch([eye.tolist()] * len(targets), targets.tolist(),
+                                         collisionFilterMask=RAY_MASK, physicsClientId=world.client)
+            if any(r[0] not in (obj.uid, -1) for r in rays):
+                found.append((pose, obj.id))
+    assert any(oid.startswith("cup") or oid == "coffee-machine" for _, oid in found), found[:5]
+
+
+def test_closed_fridge_hides_apple_and_open_fridge_shows_it(plans):
+    env = _goto_plan_step("fridge-apple", plans, "PickupObject")
+    world = env.world
+    assert world.objects["fridge"].states["isOpen"]
+    pose = world.pose
+    assert "apple" in world.percept().reachable
+    open_state = world.get_state()
+    closed = json.loads(json.dumps(open_state))
+    closed["joints"]["fridge"] = 0.0
+    closed["states"]["fridge"]["isOpen"] = False
+    world.set_state(closed)
+    assert world.pose == pose
+    mask, _ = world.camera.in_view(world.eye(pose), pose.heading, world.objects["apple"].samples)
+    assert mask.any()
+    assert "apple" not in [s.object_id for s in world.percept().visible]
+    world.set_state(open_state)
+    assert "apple" in world.percept().reachable
+    env.close()
+
+
+def test_open_door_blocks_the_cell_it_swings_into(plans):
+    env = _goto_plan_step("fridge-apple", plans, "OpenObject")
+    world = env.world
+    before = world.reachable_cells()
+    assert world.set_door("fridge", True).ok
+    after = world.reachable_cells()
+    blocked = sorted(before - after)
+    assert blocked, "opening the door blocked no cell"
+    cell = blocked[0]
+    assert world.collides(cell)
+    fridge = world.objects["fridge"]
+    world._place_robot(cell)
+    assert pybullet.getClosestPoints(world.robot, fridge.uid, 0.0, linkIndexB=fridge.door_joint,
+                                     physicsClientId=world.client)
+    world.sync_robot()
+    assert world.set_door("fridge", False).ok
+    assert not world.collides(cell)
+    env.close()
+
+
+def test_opening_fails_from_the_blocked_side_in_open_fridge(world_factory):
+    world = world_factory("open-fridge")
+    start = world.get_state()
+    results = []
+    for pose in _poses(world):
+        world.pose = pose
+        if "fridge" in world.percept().reachable:
+            outcome = world.set_door("fridge", True)
+            results.append(outcome)
+            if outcome.ok:
+                world.set_state(start)
+            else:
+                assert world.objects["fridge"].states["isOpen"] is False
+                assert pybullet.getJointState(world.objects["fridge"].uid, 0, physicsClientId=world.client)[0] == 0
+    blocked = [r for r in results if not r.ok]
+    assert any(r.ok for r in results)
+    assert blocked and all(r.reason == "door swing blocked by robot" for r in blocked)
+
+
+def test_toggle_into_current_state_fails(plans):
+    env = _goto_plan_step("lights-off", plans, "ToggleObjectOff")
+    world = env.world
+    assert world.objects["light-switch"].states["isToggled"]
+    outcome = world.toggle("light-switch", True)
+    assert not outcome.ok and "already on" in outcome.reason
+    assert world.toggle("light-switch", False).ok
+    outcome = world.toggle("light-switch", False)
+    assert not outcome.ok and "already off" in outcome.reason
+    env.close()
+
+
+def test_pickup_and_drop_round_trip(plans):
+    env = _goto_plan_step("grab-apple", plans, "PickupObject")
+    world = env.world
+    start_pos = pybullet.getBasePositionAndOrientation(world.objects["apple"].uid, physicsClientId=world.client)[0]
+    assert world.pickup("apple").ok
+    assert world.held == "apple" and world.objects["apple"].states["isPickedUp"]
+    assert not world.pickup("bowl").ok  # hands full
+    # The held apple has left the scene's collision set: nothing overlaps where it was.
+    lo = np.array(start_pos) - 0.05
+    hits = pybullet.getOverlappingObjects(lo.tolist(), (lo + 0.1).tolist(), physicsClientId=world.client) or []
+    assert world.objects["apple"].uid not in {b for b, _ in hits}
+    world.rotate(2)  # face away from the island, onto free floor
+    assert world.drop().ok
+    assert world.held is None and not world.objects["apple"].states["isPickedUp"]
+    pos = np.array(pybullet.getBasePositionAndOrientation(world.objects["apple"].uid, physicsClientId=world.client)[0])
+    x, y = world.cell_xy(world.pose.cell)
+    fx, fy = (1, 0, -1, 0)[world.pose.heading], (0, 1, 0, -1)[world.pose.heading]
+    assert np.allclose(pos[:2], [x + 0.45 * fx, y + 0.45 * fy], atol=0.05)
+    assert 0.03 <= pos[2] <= 0.06  # resting on the floor: radius 0.04
+    assert world.pickup("apple").ok, "the dropped apple can be picked up again"
+    env.close()
+
+
+def test_drop_fails_without_free_space(world_factory):
+    world = world_factory("grab-apple")
+    world.pose = Pose(8, 8, 0)
+    world.pose = Pose(world.start_pose.i, world.start_pose.j, 0)
+    world.held = None
+    assert world.drop().reason == "nothing held"
+    world.set_state({**world.get_state(), "held": "bowl"})
+    world.pose = Pose(1, 10, 2)  # facing the west wall, 0.25 m away
+    outcome = world.drop()
+    assert not outcome.ok and outcome.reason == "no free space in front"
+    assert world.held == "bowl"
+
+
+def test_get_state_set_state_round_trip(world_factory):
+    world = world_factory("fridge-apple")
+    env = KitchenEnv("fridge-apple")
+    env.reset(seed=3)
+    rng = np.random.default_rng(3)
+    for a in rng.integers(12, size=60):
+        env.step(int(a))
+    snapshot = json.loads(json.dumps(env.world.get_state()))
+    percept = env.world.percept()
+    for a in rng.integers(12, size=60):
+        env.step(int(a))
+    env.world.set_state(snapshot)
+    assert env.world.get_state() == snapshot
+    assert env.world.percept() == percept
+    del world
+    env.close()
+
+
+def test_same_actions_give_bit_identical_states():
+    states = []
+    for _ in range(2):
+        env = KitchenEnv("grab-apple", cache=False)
+        env.reset(seed=0)
+        rng = np.random.default_rng(11)
+        trace = []
+        for a in rng.integers(12, size=400):
+            _, r, term, _, info = env.step(int(a))
+            trace.append((r, info["fail_reason"]))
+            if term:
+                env.reset()
+        states.append((json.dumps(env.world.get_state()), trace))
+        env.close()
+    assert states[0] == states[1]
+
+
+def test_unknown_kitchen_is_a_typed_error():
+    with pytest.raises(UnknownKitchenError, match="no-such-kitchen"):
+        KitchenWorld("no-such-kitchen")
+
+
+def test_malformed_spec_names_the_field(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('version = 1\nname = "x"\n[room]\noutline = [[0, 0], [1, 0]]\n[robot]\nstart = [0.5, 0.5]\n'
+                   '[[task]]\naction = "PickupObject"\nobject = "Apple"\n')
+    with pytest.raises(SpecError, match=r"bad.toml: room.outline"):
+        KitchenWorld(str(bad))
+
+
+@pytest.mark.parametrize("damage", ["missing", "malformed"])
+def test_missing_or_malformed_urdf_names_the_file(tmp_path, damage):
+    scene = tmp_path / "scene"
+    shutil.copytree(resolve_scene("grab-apple"), scene)
+    target = scene / "island.urdf"
+    if damage == "missing":
+        target.unlink()
+    else:
+        target.write_text("<robot><link")
+    with pytest.raises(SceneError, match="island.urdf"):
+        KitchenWorld(str(scene))
+
+
+def test_lights_off_switch_is_out_of_sight_from_the_crowded_start(world_factory):
+    world = world_factory("lights-off")
+    assert "light-switch" not in [s.object_id for s in world.percept().visible]
+    # The start lies in the crowded west half; the switch is over the open east half.
+    free = world.reachable_cells()
+    xs = [p[0] for p in world.manifest["outline"]]
+    ys = [p[1] for p in world.manifest["outline"]]
+    middle = (min(xs) + max(xs)) / 2
+    inside = [(i, j) for i in range(1, round(max(xs) / 0.25)) for j in range(1, round(max(ys) / 0.25))]
+
+    def blocked(west: bool) -> float:
+        cells = [c for c in inside if (c[0] * 0.25 < middle) == west]
+        return 1 - sum(c in free for c in cells) / len(cells)
+
+    assert world.start_pose.i * 0.25 < middle < world.objects["light-switch"].center[0]
+    assert blocked(west=True) > 0.3 > 0.05 > blocked(west=False)
+
+
+def test_coffee_machine_is_ringed_by_cups(world_factory):
+    world = world_factory("coffee-on")
+    machine = world.objects["coffee-machine"].center
+    cups = [o for o in world.objects.values() if o.type == "Cup" and np.linalg.norm(o.center[:2] - machine[:2]) < 0.6]
+    assert len(cups) >= 4
+    sides = {np.sign(round(c.center[0] - machine[0], 2)) for c in cups}
+    assert {-1.0, 1.0} <= sides
+
+
+def test_fridge_apple_starts_inside_the_closed_fridge(world_factory):
+    world = world_factory("fridge-apple")
+    lo, hi = pybullet.getAABB(world.objects["fridge"].uid, -1, physicsClientId=world.client)
+    apple = world.objects["apple"].center
+    assert all(lo[k] < apple[k] < hi[k] for k in range(3))
+    assert not world.objects["fridge"].states["isOpen"]
+
+
+def test_open_fridge_is_skinny(world_factory):
+    world = world_factory("open-fridge")
+    outline = np.array(world.manifest["outline"])
+    width, length = sorted(outline.max(axis=0) - outline.min(axis=0))
+    assert width <= 3.5 and length / width >= 3
