@@ -16,6 +16,8 @@ from kitchen_sim.visibility import HEADING_VECTORS, Percept
 from kitchen_sim.world import KitchenWorld, Outcome, Pose
 
 TARGET_RULES = ("nearest", "goal")
+POSITION_BOUND = 100.0
+"""Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
 STATE_VERSION = 1
 
 
@@ -80,7 +82,7 @@ class KitchenEnv(gymnasium.Env):
     |---|---|---|
     | 14 t | an object of type t (vocabulary order) is visible and reachable | {0, 1} |
     | 14 t + 1 + p | a visible object of type t has property p (vocabulary order) | {0, 1} |
-    | 252, 253 | agent x, y in metres | room extent |
+    | 252, 253 | agent x, y in metres | [-100, 100] |
     | 254 | camera height z in metres | 1.2 |
 
     ``obs_mode="goal"`` appends, length 301:
@@ -154,11 +156,11 @@ class KitchenEnv(gymnasium.Env):
             if not self.world.object_ids(goal.object_type):
                 raise ValueError(f"{self.world.name}: the task needs a {goal.object_type}, and the kitchen has none")
         self.action_space = spaces.Discrete(len(ACTIONS))
-        outline = np.array(self.world.manifest["outline"], dtype=np.float32)
+        # One bound for every kitchen, so vector envs and multi-task learners can mix kitchens.
         low = np.zeros(size, dtype=np.float32)
         high = np.ones(size, dtype=np.float32)
-        low[252:255] = (outline[:, 0].min() - 1, outline[:, 1].min() - 1, 0.0)
-        high[252:255] = (outline[:, 0].max() + 1, outline[:, 1].max() + 1, 3.0)
+        low[252:255] = (-POSITION_BOUND, -POSITION_BOUND, 0.0)
+        high[252:255] = (POSITION_BOUND, POSITION_BOUND, 3.0)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.subgoal = 0
         self._steps: dict[tuple[Any, ...], _Step] = {}
