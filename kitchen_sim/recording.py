@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from kitchen_sim.actions import ACTIONS, Actions, to_action
-from kitchen_sim.errors import EpisodeError, KitchenSimError
+from kitchen_sim.errors import EpisodeError, KitchenSimError, UnknownKitchenError
 from kitchen_sim.files import write_text_atomically
 from kitchen_sim.kitchens import display_name, is_spec_path, resolve_scene
 
@@ -485,7 +485,8 @@ def parse_episode(text: str, where: str = "episode") -> dict[str, Any]:
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
-        if exc.pos >= len(text.rstrip()):
+        # A complete document ends with its closing brace; anything else was cut off mid-write or mid-copy.
+        if exc.pos >= len(text.rstrip()) or not text.rstrip().endswith("}"):
             raise EpisodeError(f"{where}: truncated: the JSON ends before the episode is complete") from None
         raise EpisodeError(f"{where}: corrupt JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
@@ -554,8 +555,10 @@ def episode_env(episode: dict[str, Any], where: str = "episode") -> KitchenEnv:
     scene = config.pop("scene")
     try:
         resolve_scene(scene)
+    except UnknownKitchenError as exc:
+        raise EpisodeError(f"{where}: env.scene: {exc}") from None
     except KitchenSimError as exc:
-        raise EpisodeError(f"{where}: unknown kitchen {episode['kitchen']!r}: {exc}") from None
+        raise EpisodeError(f"{where}: env.scene: kitchen {episode['kitchen']!r} cannot be loaded: {exc}") from None
     from kitchen_sim.env import KitchenEnv
 
     try:

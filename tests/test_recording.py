@@ -142,7 +142,7 @@ def _unknown_kitchen(text: str) -> str:
 
 
 BAD_FILES = {
-    "truncated": (lambda t: t[: len(t) // 2], "truncated"),
+    "truncated": (lambda t: t[: len(t) - 150], "truncated"),
     "corrupt": (lambda t: t.replace('"steps": [', '"steps": [}', 1), "corrupt JSON at line"),
     "future-version": (_future, f"format version {FORMAT_VERSION + 1} is newer"),
     "unknown-kitchen": (_unknown_kitchen, "unknown kitchen 'moon-base'"),
@@ -169,7 +169,7 @@ def test_bad_episode_file_gives_one_clear_line_and_exit_2(kind: str, tmp_path: P
     assert "Traceback" not in proc.stderr
     lines = error_lines(proc.stderr)
     assert len(lines) == 1 and str(path) in lines[0] and message in lines[0], proc.stderr
-    assert proc.stderr.strip().splitlines()[-1] == lines[0]
+    assert proc.stderr.strip().splitlines() == lines, "a bad file must be refused with exactly one line"
 
 
 def test_record_and_replay_cli_round_trip_and_refuse_overwrite(tmp_path: Path) -> None:

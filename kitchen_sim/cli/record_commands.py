@@ -54,9 +54,9 @@ def _check_outputs(paths: list[str | None], overwrite: bool) -> None:
 
 
 def _check_media(video: str | None, map_png: str | None) -> None:
-    from kitchen_sim.render import check_video_path
-
     if video is not None:
+        from kitchen_sim.render import check_video_path
+
         check_video_path(video)
     if map_png is not None and not map_png.lower().endswith(".png"):
         raise UsageError(f"{map_png}: --map must end in .png")
