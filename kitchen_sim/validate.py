@@ -195,7 +195,7 @@ def validate_spec(spec: SceneSpec, spec_bytes: bytes = b"", *, plan: bool = True
     problems += refs
     boxes = _furniture_boxes(spec) if not refs else {}
     problems += _check_furniture(spec, boxes)
-    problems += _check_objects_in_room(spec, boxes)
+    problems += _check_objects_in_room(spec)
     problems += _check_start(spec)
     problems += _check_task(spec)
     if refs or any(p.field == "room.outline" for p in problems):
@@ -432,19 +432,6 @@ def _check_furniture(spec: SceneSpec, boxes: Mapping[str, _Box]) -> list[Problem
     return problems
 
 
-def _object_center(spec: SceneSpec, k: int) -> tuple[float, float]:
-    """The (x, y) of a small object, as the compiler places it."""
-    o = spec.objects[k]
-    if o.position is not None:
-        return o.position[0], o.position[1]
-    support = next(f for f in spec.furniture if f.id == (o.on or o.inside))
-    if CATALOGUE[support.kind].placement == "wall":
-        (x, y), _ = wall_mount(spec, support.wall or 0, support.at or 0.0)
-    else:
-        x, y = support.center
-    return x + o.at[0], y + o.at[1]
-
-
 def _object_half(kind: str) -> tuple[float, float]:
     info = TYPE_INFO[kind]
     if info.shape in ("sphere", "cylinder"):
@@ -456,17 +443,17 @@ def _object_field(spec: SceneSpec, k: int) -> str:
     return f"objects[{k}].{'position' if spec.objects[k].position is not None else 'at'}"
 
 
-def _check_objects_in_room(spec: SceneSpec, boxes: Mapping[str, _Box]) -> list[Problem]:
+def _check_objects_in_room(spec: SceneSpec) -> list[Problem]:
+    """Objects placed by ``position`` that reach into a wall (the others are checked once compiled)."""
     problems = []
     for k, o in enumerate(spec.objects):
-        if o.position is None and not boxes:
+        if o.position is None:
             continue
-        x, y = _object_center(spec, k)
+        x, y = o.position[0], o.position[1]
         hx, hy = _object_half(o.type)
-        box = _Box(x - hx, y - hy, 0.0, x + hx, y + hy, 0.0)
-        if _outside_room(spec, box):
-            problems.append(Problem(_object_field(spec, k), f"{o.id!r} at ({_m(x)}, {_m(y)}) is inside a wall or "
-                                                            "outside the room"))
+        if _outside_room(spec, _Box(x - hx, y - hy, 0.0, x + hx, y + hy, 0.0)):
+            problems.append(Problem(f"objects[{k}].position", f"{o.id!r} at ({_m(x)}, {_m(y)}) is inside a wall or "
+                                                              "outside the room"))
     return problems
 
 
@@ -527,6 +514,8 @@ def _physics_checks(spec: SceneSpec, scene: Path, earlier: Iterable[Problem]) ->
         for o in spec.objects:
             label[object_uid[o.id]] = repr(o.id)
         problems: list[Problem] = []
+        problems += _check_placed_objects_in_room(spec, c, object_uid, reported)
+        reported |= {p.field for p in problems}
         problems += _check_object_contacts(spec, world, label, object_uid, reported)
         reported |= {p.field for p in problems}
         problems += _check_object_support(spec, c, label, object_uid, reported, PARK)
@@ -536,6 +525,22 @@ def _physics_checks(spec: SceneSpec, scene: Path, earlier: Iterable[Problem]) ->
         return problems
     finally:
         world.close()
+
+
+def _check_placed_objects_in_room(spec: SceneSpec, c: int, object_uid: Mapping[str, int],
+                                  reported: set[str]) -> list[Problem]:
+    """Objects placed ``on``/``in`` a receptacle that the compiler put (partly) inside a wall."""
+    problems = []
+    for k, o in enumerate(spec.objects):
+        field = _object_field(spec, k)
+        if o.position is not None or field in reported:
+            continue
+        lo, hi = pybullet.getAABB(object_uid[o.id], -1, physicsClientId=c)
+        if _outside_room(spec, _Box(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2])):
+            x, y = (lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2
+            problems.append(Problem(field, f"{o.id!r} at ({_m(x)}, {_m(y)}) on {o.on or o.inside!r} is inside a "
+                                           "wall or outside the room"))
+    return problems
 
 
 def _penetration(c: int, a: int, b: int) -> float:
