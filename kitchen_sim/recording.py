@@ -594,30 +594,69 @@ def check_scene(episode: dict[str, Any], env: KitchenEnv, *, force: bool = False
     return changed
 
 
-def rerun(episode: dict[str, Any], env: KitchenEnv, *, frames: list[np.ndarray] | None = None,
-          top_down: bool = True) -> dict[str, Any]:
-    """Play an episode's recorded actions again, with its seed and start, and record what happens now.
+def rerun(episode: dict[str, Any], env: KitchenEnv, *, policy: Policy | None = None,
+          frames: list[np.ndarray] | None = None, top_down: bool = True) -> dict[str, Any]:
+    """Play an episode again, with its seed and start, and record what happens now.
 
     Args:
         episode: The episode document.
         env: The env to play in (it is reset).
+        policy: Who acts; the recorded actions, in order, if None (see `source_policy`).
         frames: If a list is given, one frame per state is appended.
         top_down: Put a top-down view beside the camera view in the frames.
 
     Returns:
         The new episode document; it stops early if the task now completes sooner.
     """
-    actions = planner_policy([Actions[s["action"]] for s in episode["steps"]])
-    return run_episode(env, actions, source=episode["source"], seed=episode["seed"], start=episode["start"],
+    if policy is None:
+        policy = planner_policy([Actions[s["action"]] for s in episode["steps"]])
+    return run_episode(env, policy, source=episode["source"], seed=episode["seed"], start=episode["start"],
                        max_steps=episode["max_steps"], frames=frames, top_down=top_down)
 
 
-def compare_episodes(recorded: dict[str, Any], replayed: dict[str, Any]) -> dict[str, Any]:
-    """Compare two runs of the same actions field by field.
+def source_policy(episode: dict[str, Any], env: KitchenEnv, *, force: bool = False,
+                  where: str = "episode") -> Policy:
+    """Rebuild the policy that recorded an episode: the same checkpoint, the planner, or the seeded random policy.
+
+    Args:
+        episode: The episode document.
+        env: The env it will act in (the planner plans in it).
+        force: Accept a checkpoint whose sha256 differs from the recorded one.
+        where: The file name, for messages.
+
+    Returns:
+        The policy.
+
+    Raises:
+        EpisodeError: If the source cannot be rebuilt, or its checkpoint changed and ``force`` is false.
+    """
+    source = episode["source"]
+    if source["kind"] == "random":
+        if not _is_int(source.get("seed")):
+            raise EpisodeError(f"{where}: source.seed: expected an integer for a random policy")
+        return random_policy(source["seed"])
+    if source["kind"] == "planner":
+        from kitchen_sim.planner import plan
+
+        return planner_policy(plan(env).actions)
+    checkpoint, run_dir = source.get("checkpoint"), source.get("run_dir")
+    if not isinstance(checkpoint, str) or not isinstance(run_dir, str):
+        raise EpisodeError(f"{where}: source: a policy source needs 'checkpoint' and 'run_dir' paths")
+    if not Path(checkpoint).is_file():
+        raise EpisodeError(f"{where}: source.checkpoint: {checkpoint} no longer exists")
+    if file_sha256(checkpoint) != source.get("sha256") and not force:
+        raise EpisodeError(f"{where}: source.checkpoint: {checkpoint} changed since recording (sha256 differs); "
+                           "pass --force to compare the new policy")
+    return load_run_policy(run_dir, episode["kitchen"]).act
+
+
+def compare_episodes(recorded: dict[str, Any], replayed: dict[str, Any], *, actions: bool = False) -> dict[str, Any]:
+    """Compare two runs field by field.
 
     Args:
         recorded: The recorded episode.
         replayed: The episode from `rerun`.
+        actions: Compare the actions too (the policy chose them anew), before every other field.
 
     Returns:
         ``{"steps", "identical", "first_divergence", "differing_steps"}``; ``first_divergence`` is
@@ -625,25 +664,33 @@ def compare_episodes(recorded: dict[str, Any], replayed: dict[str, Any]) -> dict
         and step t the state after the t-th action.
     """
     pairs = [(recorded["start_state"], replayed["start_state"], START_FIELDS)]
-    pairs += [(rec, new, COMPARED_FIELDS) for rec, new in zip(recorded["steps"], replayed["steps"], strict=False)]
+    fields = ("action", *COMPARED_FIELDS) if actions else COMPARED_FIELDS
+    pairs += [(rec, new, fields) for rec, new in zip(recorded["steps"], replayed["steps"], strict=False)]
     first = None
     differing = 0
-    for t, (rec, new, fields) in enumerate(pairs):
-        name = next((f for f in fields if rec[f] != new[f]), None)
+    for t, (rec, new, names) in enumerate(pairs):
+        name = next((f for f in names if rec[f] != new[f]), None)
         if name is not None:
             differing += 1
             if first is None:
                 first = {"step": t, "field": name, "recorded": rec[name], "replayed": new[name]}
+    if first is None and len(replayed["steps"]) > len(recorded["steps"]):
+        t = len(recorded["steps"])
+        first = {"step": t + 1, "field": "action", "recorded": None, "replayed": replayed["steps"][t]["action"]}
+        differing += 1
     return {"steps": len(recorded["steps"]), "identical": first is None, "first_divergence": first,
             "differing_steps": differing}
 
 
-def replay(episode: dict[str, Any], *, force: bool = False, where: str = "episode") -> dict[str, Any]:
-    """Re-run an episode's actions in a fresh env and compare every recorded field.
+def replay(episode: dict[str, Any], *, force: bool = False, policy: bool = False,
+           where: str = "episode") -> dict[str, Any]:
+    """Re-run an episode in a fresh env and compare every recorded field.
 
     Args:
         episode: A checked episode document (see `load_episode`).
-        force: Compare even though the scene hash differs from the recorded one.
+        force: Compare even though the scene (or the checkpoint) changed since recording.
+        policy: Let the recorded source choose the actions again (see `source_policy`) and compare
+            them too, instead of replaying the recorded actions.
         where: The file name, for messages.
 
     Returns:
@@ -655,23 +702,27 @@ def replay(episode: dict[str, Any], *, force: bool = False, where: str = "episod
     env = episode_env(episode, where)
     try:
         changed = check_scene(episode, env, force=force, where=where)
-        return {**compare_episodes(episode, rerun(episode, env)), "scene_changed": changed}
+        actor = source_policy(episode, env, force=force, where=where) if policy else None
+        replayed = rerun(episode, env, policy=actor)
+        return {**compare_episodes(episode, replayed, actions=policy), "scene_changed": changed}
     finally:
         env.close()
 
 
-def replay_file(path: str | os.PathLike[str], *, force: bool = False) -> dict[str, Any]:
+def replay_file(path: str | os.PathLike[str], *, force: bool = False, policy: bool = False) -> dict[str, Any]:
     """Load an episode file and replay it (see `replay`).
 
     Args:
         path: The episode file.
         force: Compare even though the scene changed.
+        policy: Let the recorded source choose the actions again.
 
     Returns:
         The comparison, with ``"file"`` and ``"kitchen"`` added.
     """
     episode = load_episode(path)
-    return {"file": str(path), "kitchen": episode["kitchen"], **replay(episode, force=force, where=str(path))}
+    return {"file": str(path), "kitchen": episode["kitchen"],
+            **replay(episode, force=force, policy=policy, where=str(path))}
 
 
 # -- maps and the evaluate hook ----------------------------------------------------------------------

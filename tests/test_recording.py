@@ -225,3 +225,20 @@ def test_mp4_without_the_video_extra_is_a_clear_error(monkeypatch: pytest.Monkey
     with pytest.raises(ValueError, match=r"kitchen-sim\[video\]"):
         render.write_video(tmp_path / "a.mp4", [np.zeros((4, 4, 3), np.uint8)])
     assert not (tmp_path / "a.mp4").exists()
+
+
+def test_policy_replay_reruns_the_source_and_compares_its_actions() -> None:
+    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.recording import run_episode
+
+    env = KitchenEnv("coffee-on")
+    episode = run_episode(env, random_policy(5), source={"kind": "random", "seed": 5}, seed=5, max_steps=25)
+    env.close()
+    assert replay(episode, policy=True)["identical"] is True
+    edited = copy.deepcopy(episode)
+    edited["steps"][7]["action"] = "DropHandObject" if episode["steps"][7]["action"] != "DropHandObject" else "MoveBack"
+    # Replaying the recorded actions trusts them; re-running the policy notices it would act otherwise.
+    assert replay(edited, policy=True)["first_divergence"]["step"] == 8
+    assert replay(edited, policy=True)["first_divergence"]["field"] == "action"
+    planned = golden("grab-apple")
+    assert replay(planned, policy=True)["identical"] is True

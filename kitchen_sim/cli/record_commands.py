@@ -37,7 +37,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("replay", help="re-run an episode file's actions and compare every step field by field")
     p.add_argument("file", help="the episode file")
-    p.add_argument("--force", action="store_true", help="replay even if the kitchen's scene changed since recording")
+    p.add_argument("--force", action="store_true",
+                   help="replay even if the kitchen's scene (or, with --policy, the checkpoint) changed")
+    p.add_argument("--policy", action="store_true",
+                   help="let the recorded source (checkpoint, planner or seeded random policy) choose the actions "
+                        "again and compare them too, instead of replaying the recorded actions")
     p.add_argument("--video", help="also write the replay's video (.gif or .mp4)")
     p.add_argument("--map", help="also write the replay's top-down map (.png)")
     p.add_argument("--no-top-down", action="store_true", help="video frames without the top-down view beside")
@@ -146,7 +150,7 @@ def record_command(args: argparse.Namespace) -> int:
 
 def replay_command(args: argparse.Namespace) -> int:
     """Replay an episode file; exit 1 when it diverges."""
-    from kitchen_sim.recording import check_scene, compare_episodes, episode_env, load_episode, rerun
+    from kitchen_sim.recording import check_scene, compare_episodes, episode_env, load_episode, rerun, source_policy
 
     _check_media(args.video, args.map)
     _check_outputs([args.video, args.map], args.overwrite)
@@ -155,8 +159,9 @@ def replay_command(args: argparse.Namespace) -> int:
     try:
         changed = check_scene(episode, env, force=args.force, where=args.file)
         frames: list[Any] | None = [] if args.video else None
-        replayed = rerun(episode, env, frames=frames, top_down=not args.no_top_down)
-        result = {**compare_episodes(episode, replayed), "scene_changed": changed}
+        actor = source_policy(episode, env, force=args.force, where=args.file) if args.policy else None
+        replayed = rerun(episode, env, policy=actor, frames=frames, top_down=not args.no_top_down)
+        result = {**compare_episodes(episode, replayed, actions=args.policy), "scene_changed": changed}
         _write_media(env, replayed, frames, args)
     finally:
         env.close()
