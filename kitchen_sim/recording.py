@@ -264,7 +264,9 @@ def caption_lines(kitchen: str, t: int, step: dict[str, Any] | None, episode_ret
     elif step["terminated"]:
         second = "task complete"
     else:
-        second = f"sub-goal {step['subgoal'] + 1}/{len(task)}" + (f"  holding {step['held']}" if step["held"] else "")
+        second = f"sub-goal {step['subgoal'] + 1}/{len(task)}"
+    if step["held"]:
+        second += f"  holding {step['held']}"
     return [first, second]
 
 
