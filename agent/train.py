@@ -19,7 +19,6 @@ import os
 import sys
 import time
 import zlib
-from collections import deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, TextIO

@@ -1,0 +1,138 @@
+"""The learner's commands: ``kitchen-sim train`` and ``kitchen-sim evaluate``.
+
+Torch is imported inside the command functions, so ``kitchen_sim`` starts without the learner loaded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+
+from agent.config import OBS_MODES, PROTOCOLS, START_MODES, TrainConfig
+from kitchen_sim.kitchens import KITCHEN_NAMES, is_spec_path, resolve_scene
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add the ``train`` and ``evaluate`` commands.
+
+    Args:
+        sub: The subparsers to add to.
+    """
+    defaults = TrainConfig()
+    p = sub.add_parser("train", help="train Double-DQN policies (per kitchen, or one multitask policy)")
+    p.add_argument("--kitchens", default=None,
+                   help="'all' (default), or comma-separated bundled names and/or scene spec paths")
+    p.add_argument("--protocol", choices=PROTOCOLS, default=None, help="per-kitchen (default) or multitask")
+    p.add_argument("--episodes", type=int, default=None,
+                   help=f"most episodes per kitchen, N (default {defaults.episodes})")
+    p.add_argument("--seed", type=int, default=None, help="run seed (default 0)")
+    p.add_argument("--obs-mode", choices=OBS_MODES, default=None,
+                   help="observation vector (default: paper; multitask always uses goal)")
+    p.add_argument("--train-start", choices=START_MODES, default=None,
+                   help="where training episodes start (default fixed, as in the paper)")
+    p.add_argument("--until-optimal", dest="until_optimal", action="store_true", default=None,
+                   help="stop a kitchen once its greedy policy is optimal PATIENCE evaluations in a row (default)")
+    p.add_argument("--no-until-optimal", dest="until_optimal", action="store_false",
+                   help="train the full N episodes per kitchen, as in the paper")
+    p.add_argument("--patience", type=int, default=None,
+                   help=f"optimal evaluations in a row (default {defaults.patience})")
+    p.add_argument("--out", default=None, help="run directory to create (default runs/<protocol>-seed<S>-<time>)")
+    p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue an interrupted run from its checkpoint")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=train_command)
+    p = sub.add_parser("evaluate", help="run each kitchen's saved policy greedily against the optimal plan")
+    p.add_argument("run_dir", help="a run directory written by 'kitchen-sim train'")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=evaluate_command)
+
+
+def parse_kitchens(value: str | None) -> tuple[str, ...]:
+    """Turn a ``--kitchens`` value into the config's kitchen list.
+
+    Args:
+        value: ``all``, or comma-separated bundled names and spec paths; None means all.
+
+    Returns:
+        Bundled names as given, spec paths made absolute (so a resumed run finds them from anywhere).
+
+    Raises:
+        UnknownKitchenError: For a name that is neither bundled nor an existing spec file.
+    """
+    if value is None or value.strip() == "all":
+        return KITCHEN_NAMES
+    kitchens = []
+    for item in (part.strip() for part in value.split(",")):
+        if not item:
+            raise ValueError(f"--kitchens: empty entry in {value!r}")
+        resolve_scene(item)
+        kitchens.append(str(Path(item).resolve()) if is_spec_path(item) else item)
+    return tuple(kitchens)
+
+
+def config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """Build the run's config from the command line; the CLI turns ``until_optimal`` on by default.
+
+    Args:
+        args: Parsed ``train`` arguments.
+
+    Returns:
+        The config.
+    """
+    protocol = args.protocol or "per-kitchen"
+    obs_mode = args.obs_mode or ("goal" if protocol == "multitask" else "paper")
+    values = {"kitchens": parse_kitchens(args.kitchens), "protocol": protocol, "obs_mode": obs_mode,
+              "until_optimal": True if args.until_optimal is None else args.until_optimal}
+    for name in ("episodes", "seed", "patience", "train_start"):
+        if getattr(args, name) is not None:
+            values[name] = getattr(args, name)
+    return TrainConfig(**values)
+
+
+def train_command(args: argparse.Namespace) -> int:
+    """Train a new run, or resume one."""
+    from agent.train import resume, train
+
+    started = time.perf_counter()
+    if args.resume is not None:
+        given = [f"--{n.replace('_', '-')}" for n in ("kitchens", "protocol", "episodes", "seed", "obs_mode",
+                                                       "train_start", "until_optimal", "patience", "out")
+                 if getattr(args, n) is not None]
+        if given:
+            raise ValueError(f"--resume takes the run's settings from its config.json; drop {', '.join(given)}")
+        run_dir = Path(args.resume)
+        doc = resume(run_dir, progress=not args.no_progress)
+    else:
+        config = config_from_args(args)
+        run_dir = Path(args.out) if args.out else Path("runs") / f"{config.protocol}-seed{config.seed}-" \
+            f"{time.strftime('%Y%m%d-%H%M%S')}"
+        doc = train(config, run_dir, progress=not args.no_progress)
+    elapsed = time.perf_counter() - started
+    training = {t["name"]: t for t in doc["training"]}
+    rows = [{**k, "episodes": training[k["name"]]["episodes"],
+             "episodes_to_optimal": training[k["name"]]["episodes_to_optimal"]} for k in doc["kitchens"]]
+    result = {"run_dir": os.fspath(run_dir), "wall_clock_s": round(elapsed, 2), "kitchens": rows}
+    lines = [f"run: {run_dir}  ({elapsed:.1f} s)"] + [_row_text(r) + f"  episodes={r['episodes']}" for r in rows]
+    from kitchen_sim.cli import emit
+
+    emit(args, result, "\n".join(lines))
+    return 0
+
+
+def evaluate_command(args: argparse.Namespace) -> int:
+    """Evaluate a run's saved policies greedily from each kitchen's fixed start."""
+    from agent.evaluate import evaluate_run
+    from kitchen_sim.cli import emit
+
+    doc = evaluate_run(args.run_dir)
+    emit(args, doc, "\n".join(_row_text(r) for r in doc["kitchens"]))
+    return 0
+
+
+def _row_text(row: dict) -> str:
+    verdict = "optimal" if row["success"] and row["actions"] == row["optimal_actions"] and not row["fails"] else \
+        ("success" if row["success"] else "FAILED")
+    return (f"{row['name']:<14} {verdict:<8} actions={row['actions']:<4} fails={row['fails']:<3} "
+            f"optimal={row['optimal_actions']}")

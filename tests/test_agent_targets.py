@@ -1,0 +1,58 @@
+from __future__ import annotations
+
+import math
+
+import pytest
+import torch
+
+from agent.config import TrainConfig, epsilon
+from agent.targets import double_dqn_target, td_loss
+
+
+def test_double_dqn_target_matches_hand_computed_numbers():
+    rewards = torch.tensor([1.0, 0.5, -1.0])
+    # Online picks action 2, 0, 1; a plain max over the target network would pick 0, 1, 2 instead.
+    next_q_online = torch.tensor([[0.1, 0.2, 0.9], [3.0, 1.0, 2.0], [0.0, 5.0, 4.0]])
+    next_q_target = torch.tensor([[7.0, 1.0, 2.0], [1.5, 9.0, 0.0], [1.0, 2.0, 8.0]])
+    terminated = torch.tensor([0.0, 0.0, 1.0])
+    targets = double_dqn_target(rewards, next_q_online, next_q_target, terminated, 0.99)
+    # 1 + 0.99 * Q_t[0, 2]; 0.5 + 0.99 * Q_t[1, 0]; termination: the reward alone.
+    assert targets.tolist() == pytest.approx([1.0 + 0.99 * 2.0, 0.5 + 0.99 * 1.5, -1.0])
+
+
+def test_double_dqn_target_differs_from_plain_dqn_max():
+    rewards = torch.zeros(1)
+    online = torch.tensor([[1.0, 0.0]])
+    target = torch.tensor([[0.0, 10.0]])
+    value = double_dqn_target(rewards, online, target, torch.zeros(1), 0.5)
+    assert value.item() == 0.0  # plain DQN would give 0.5 * 10
+
+
+def test_target_has_no_gradient_and_loss_is_mse_of_taken_actions():
+    q = torch.tensor([[1.0, 2.0], [3.0, 4.0]], requires_grad=True)
+    targets = double_dqn_target(torch.ones(2), q, q, torch.zeros(2), 0.9)
+    assert not targets.requires_grad
+    loss = td_loss(q, torch.tensor([1, 0]), torch.tensor([0.0, 1.0]))
+    assert loss.item() == pytest.approx(((2.0 - 0.0) ** 2 + (3.0 - 1.0) ** 2) / 2)
+
+
+def test_epsilon_schedule_is_the_papers():
+    config = TrainConfig()
+    assert epsilon(config, 0) == pytest.approx(0.9)
+    assert epsilon(config, 1000) == pytest.approx(0.003 + 0.897 * math.exp(-1))
+    assert epsilon(config, 10**6) == pytest.approx(0.003)
+
+
+def test_config_defaults_are_algorithm_2_and_round_trip_json():
+    config = TrainConfig()
+    assert (config.gamma, config.tau, config.batch_size, config.buffer_size, config.lr, config.hidden) == (
+        0.99, 0.002, 64, 10_000, 1e-4, (64, 64))
+    assert (config.episodes, config.max_steps, config.eps_start, config.eps_end) == (2000, 100, 0.9, 0.003)
+    assert TrainConfig.from_json(config.to_json()) == config
+
+
+@pytest.mark.parametrize("changes, field", [({"protocol": "multitask"}, "obs_mode"), ({"episodes": 0}, "episodes"),
+                                            ({"protocol": "x"}, "protocol"), ({"kitchens": ()}, "kitchens")])
+def test_config_rejects_bad_values_naming_the_field(changes, field):
+    with pytest.raises(ValueError, match=field):
+        TrainConfig(**changes)
