@@ -448,7 +448,7 @@ _HEADER_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "kitchen": (lambda v: isinstance(v, str) and bool(v), "a kitchen name"),
     "scene_sha256": (lambda v: isinstance(v, str) and len(v) == 64, "a 64-digit hex digest"),
     "env": (lambda v: isinstance(v, dict) and set(v) == set(ENV_KEYS), f"an object with keys {', '.join(ENV_KEYS)}"),
-    "seed": (lambda v: v is None or _is_int(v), "an integer or null"),
+    "seed": (lambda v: v is None or (_is_int(v) and v >= 0), "a non-negative integer or null"),
     "start": (lambda v: v in ("fixed", "random"), "'fixed' or 'random'"),
     "max_steps": (lambda v: _is_int(v) and v > 0, "a positive integer"),
     "source": (lambda v: isinstance(v, dict) and v.get("kind") in SOURCE_KINDS,
@@ -458,15 +458,25 @@ _HEADER_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "summary": (lambda v: isinstance(v, dict), "an object"),
 }
 
+_ENV_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "scene": (lambda v: isinstance(v, str) and bool(v), "a kitchen name or spec path"),
+    "obs_mode": (lambda v: isinstance(v, str), "an observation mode name"),
+    "interaction_target": (lambda v: isinstance(v, str), "a target rule name"),
+    "fov": (_is_number, "a number of degrees"),
+    "visibility_distance": (_is_number, "a number of metres"),
+    "reach_distance": (_is_number, "a number of metres"),
+}
 
-def _check(where: str, record: Any, checks: dict[str, tuple[Callable[[Any], bool], str]]) -> None:
+
+def _check(where: str, prefix: str, record: Any, checks: dict[str, tuple[Callable[[Any], bool], str]]) -> None:
+    """Check a record's fields; ``prefix`` is its field path, such as ``steps[3].``."""
     if not isinstance(record, dict):
-        raise EpisodeError(f"{where}: expected an object, got {type(record).__name__}")
+        raise EpisodeError(f"{where}: {prefix.rstrip('.')}: expected an object, got {type(record).__name__}")
     for key, (ok, expected) in checks.items():
         if key not in record:
-            raise EpisodeError(f"{where}.{key}: missing")
+            raise EpisodeError(f"{where}: {prefix}{key}: missing")
         if not ok(record[key]):
-            raise EpisodeError(f"{where}.{key}: expected {expected}, got {json.dumps(record[key])[:60]}")
+            raise EpisodeError(f"{where}: {prefix}{key}: expected {expected}, got {json.dumps(record[key])[:60]}")
 
 
 def parse_episode(text: str, where: str = "episode") -> dict[str, Any]:
@@ -499,10 +509,11 @@ def parse_episode(text: str, where: str = "episode") -> dict[str, Any]:
     if version > FORMAT_VERSION:
         raise EpisodeError(f"{where}: episode format version {version} is newer than this kitchen_sim reads "
                            f"(up to {FORMAT_VERSION}); upgrade kitchen_sim")
-    _check(where, doc, _HEADER_CHECKS)
-    _check(f"{where}: start_state", doc["start_state"], _PERCEPT_CHECKS)
+    _check(where, "", doc, _HEADER_CHECKS)
+    _check(where, "env.", doc["env"], _ENV_CHECKS)
+    _check(where, "start_state.", doc["start_state"], _PERCEPT_CHECKS)
     for k, step in enumerate(doc["steps"]):
-        _check(f"{where}: steps[{k}]", step, _STEP_CHECKS)
+        _check(where, f"steps[{k}].", step, _STEP_CHECKS)
     if len(doc["steps"]) > doc["max_steps"]:
         raise EpisodeError(f"{where}: steps: {len(doc['steps'])} steps, more than max_steps={doc['max_steps']}")
     if any(step["terminated"] for step in doc["steps"][:-1]):

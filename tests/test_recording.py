@@ -12,6 +12,8 @@ from pathlib import Path
 import imageio.v3 as iio
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from kitchen_sim.errors import EpisodeError
 from kitchen_sim.kitchens import KITCHEN_NAMES
@@ -242,3 +244,48 @@ def test_policy_replay_reruns_the_source_and_compares_its_actions() -> None:
     assert replay(edited, policy=True)["first_divergence"]["field"] == "action"
     planned = golden("grab-apple")
     assert replay(planned, policy=True)["identical"] is True
+
+
+_GOLDEN_TEXT = (GOLDEN / "grab-apple.json").read_text() if (GOLDEN / "grab-apple.json").is_file() else "{}"
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(cut=st.integers(min_value=0, max_value=len(_GOLDEN_TEXT)), flip=st.integers(min_value=0, max_value=255),
+       at=st.integers(min_value=0, max_value=max(0, len(_GOLDEN_TEXT) - 1)))
+def test_damaged_bytes_never_escape_as_anything_but_episode_error(cut: int, flip: int, at: int) -> None:
+    damaged = bytearray(_GOLDEN_TEXT[:cut].encode())
+    if damaged:
+        damaged[min(at, len(damaged) - 1)] = flip
+    try:
+        text = damaged.decode("utf-8")
+    except UnicodeDecodeError:
+        return
+    try:
+        parse_episode(text, "damaged.json")
+    except EpisodeError as exc:
+        assert str(exc).startswith("damaged.json: ") and "\n" not in str(exc)
+
+
+_SCALAR = st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(max_size=5)
+_JSON = st.recursive(_SCALAR, lambda inner: st.lists(inner, max_size=3)
+                     | st.dictionaries(st.text(max_size=5), inner, max_size=3), max_leaves=6)
+
+
+@settings(max_examples=150, deadline=None)
+@given(path=st.lists(st.integers(min_value=0, max_value=30), min_size=1, max_size=3), value=_JSON)
+def test_a_field_replaced_by_any_json_value_is_accepted_or_refused_cleanly(path: list[int], value: object) -> None:
+    doc = json.loads(_GOLDEN_TEXT)
+    node = doc
+    for k in path[:-1]:
+        if isinstance(node, dict) and node:
+            node = node[sorted(node)[k % len(node)]]
+        elif isinstance(node, list) and node:
+            node = node[k % len(node)]
+    if isinstance(node, dict) and node:
+        node[sorted(node)[path[-1] % len(node)]] = value
+    elif isinstance(node, list) and node:
+        node[path[-1] % len(node)] = value
+    try:
+        parse_episode(json.dumps(doc), "edited.json")
+    except EpisodeError as exc:
+        assert str(exc).startswith("edited.json: ")
