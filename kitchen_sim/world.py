@@ -33,8 +33,8 @@ ROBOT_HOVER = 0.005
 """The base floats this far above the floor, so touching the floor is not a collision."""
 DROP_AHEAD = 0.45
 """Metres in front of the robot's centre where a dropped object is released."""
-SETTLE_STEPS = 48
-SETTLE_DT = 1.0 / 240.0
+SETTLE_STEPS = 24
+SETTLE_DT = 1.0 / 120.0
 SWING_STEPS = 9
 """Intermediate door angles checked when a door swings."""
 PARK = (100.0, 100.0, 0.5)
@@ -139,6 +139,7 @@ class KitchenWorld:
         self._reach_cache: dict[int, frozenset[tuple[int, int]]] = {}
         self._interned: dict[tuple[Any, ...], int] = {}
         self.objects: dict[str, WorldObject] = {}
+        self.held: str | None = None
         self._uid_to_object: dict[int, str] = {}
         self._uid_to_name: dict[int, str] = {}
         self._load()
@@ -261,6 +262,13 @@ class KitchenWorld:
         pybullet.resetBasePositionAndOrientation(self.robot, (x, y, ROBOT_HOVER), quat,
                                                  physicsClientId=self._client)
 
+    def invalidate_caches(self) -> None:
+        """Forget every cached answer: call after moving bodies directly through PyBullet."""
+        self._collide_cache.clear()
+        self._percept_cache.clear()
+        self._reach_cache.clear()
+        self._refresh_samples()
+
     def sync_robot(self) -> None:
         """Move the robot's PyBullet body to its current pose (it is moved lazily, only for queries)."""
         self._place_robot(self.pose.cell, self.pose.heading)
@@ -359,40 +367,62 @@ class KitchenWorld:
         """
         pose = pose or self.pose
         key = (pose, self._geom_sig)
-        if self.cache:
-            hit = self._percept_cache.get(key)
-            if hit is not None:
-                return hit
-        result = self._compute_percept(pose)
-        if self.cache:
-            self._percept_cache[key] = result
-        return result
+        if key == self._last_percept[0]:
+            return self._last_percept[1]
+        hit = self._percept_cache.get(key) if self.cache else None
+        if hit is None:
+            hit = self._compute_percept(pose)
+            if self.cache:
+                self._percept_cache[key] = hit
+        # One step asks for the same percept several times (target choice, the action, the reward);
+        # even uncached, physics answers it once.
+        self._last_percept = (key, hit)
+        return hit
 
     def _compute_percept(self, pose: Pose) -> Percept:
         eye = self.eye(pose)
-        ids = [oid for oid in self._order if oid != self.held]
-        points = np.vstack([self.objects[oid].samples for oid in ids])
-        mask, dist = self.camera.in_view(eye, pose.heading, points)
+        mask, dist = self.camera.in_view(eye, pose.heading, self._points)
         index = np.flatnonzero(mask)
-        best: dict[str, float] = {}
+        best: dict[int, float] = {}
         if index.size:
-            targets = points[index]
-            ahead = eye + (targets - eye) * (1.0 + 0.02 / dist[index, None])
-            rays = pybullet.rayTestBatch([eye.tolist()] * len(index), ahead.tolist(),
-                                         collisionFilterMask=RAY_MASK, physicsClientId=self._client)
-            for k, ray in zip(index, rays, strict=True):
-                oid = ids[k // 9]
-                if ray[0] == self.objects[oid].uid:
-                    d = float(dist[k])
-                    if d < best.get(oid, math.inf):
-                        best[oid] = d
-        sightings = [Sighting(oid, round(d, 6), round(self.camera.angle_to(eye, pose.heading, self.objects[oid].center), 6))
-                     for oid, d in sorted(best.items())]
+            owners = self._owners[index]
+            order = np.lexsort((dist[index], owners))
+            index, owners = index[order], owners[order]
+            first = np.flatnonzero(np.r_[True, owners[1:] != owners[:-1]])
+            # Nearest sample of each object first: if it is visible, it gives the object's distance,
+            # and the object's other samples need no ray.
+            self._cast(eye, index[first], dist, best)
+            rest = np.ones(len(index), dtype=bool)
+            rest[first] = False
+            rest &= ~np.isin(owners, list(best))
+            if rest.any():
+                self._cast(eye, index[rest], dist, best)
+        sightings = []
+        if best:
+            found = sorted(best)
+            d = self._centers[found] - eye
+            norms = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-12)
+            angles = np.arccos(np.clip(d @ self.camera.axes(pose.heading)[0] / norms, -1.0, 1.0))
+            sightings = [Sighting(self._visible_ids[k], round(best[k], 6), round(float(a), 6))
+                         for k, a in zip(found, angles, strict=True)]
         if self.held is not None:
             sightings.append(Sighting(self.held, 0.0, 0.0))
             sightings.sort(key=lambda s: s.object_id)
         reachable = tuple(s.object_id for s in sightings if s.distance <= self.reach_distance)
         return Percept(tuple(sightings), reachable)
+
+    def _cast(self, eye: np.ndarray, index: np.ndarray, dist: np.ndarray, best: dict[int, float]) -> None:
+        """Cast rays to sample points and record, per object, the nearest sample the ray reaches first."""
+        targets = self._points[index]
+        ahead = eye + (targets - eye) * (1.0 + 0.02 / dist[index, None])
+        rays = pybullet.rayTestBatch([eye.tolist()] * len(index), ahead.tolist(),
+                                     collisionFilterMask=RAY_MASK, physicsClientId=self._client)
+        for k, ray in zip(index.tolist(), rays, strict=True):
+            owner = int(self._owners[k])
+            if ray[0] == self._owner_uids[owner]:
+                d = float(dist[k])
+                if d < best.get(owner, math.inf):
+                    best[owner] = d
 
     def _refresh_samples(self) -> None:
         c = self._client
@@ -401,6 +431,13 @@ class KitchenWorld:
             lo_a, hi_a = np.array(lo), np.array(hi)
             obj.samples = sample_points(lo_a, hi_a)
             obj.center = (lo_a + hi_a) / 2
+        self._visible_ids = [oid for oid in self._order if oid != self.held]
+        objs = [self.objects[oid] for oid in self._visible_ids]
+        self._points = np.vstack([o.samples for o in objs])
+        self._owners = np.repeat(np.arange(len(objs)), [len(o.samples) for o in objs])
+        self._owner_uids = [o.uid for o in objs]
+        self._centers = np.array([o.center for o in objs])
+        self._last_percept: tuple[Any, Any] = (None, None)
 
     # -- signatures ----------------------------------------------------------------------------
 

@@ -65,6 +65,7 @@ def test_cabinet_hides_object_behind_it(world_factory):
     assert {r[0] for r in rays} == {world.objects["cabinet-1"].uid}
     pybullet.resetBasePositionAndOrientation(world.objects["cabinet-1"].uid, (50, 50, 0), (0, 0, 0, 1),
                                              physicsClientId=world.client)
+    world.invalidate_caches()
     assert "sink" in [s.object_id for s in world.percept(pose).visible]
 
 
