@@ -177,17 +177,21 @@ def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
                      {"obs_mode": config.obs_mode}, int(config.max_steps))
 
 
-def policy_source(checkpoint: str | os.PathLike[str]) -> dict[str, Any]:
-    """Return the header's source entry for a checkpoint file.
+def policy_source(checkpoint: str | os.PathLike[str], run_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
+    """Return the header's source entry for a trained policy.
+
+    Paths are stored absolute, so ``replay --policy`` finds them from any working directory.
 
     Args:
         checkpoint: The checkpoint file.
+        run_dir: The run directory; ``replay --policy`` reloads the policy from it.
 
     Returns:
-        ``{"kind": "policy", "checkpoint", "sha256"}``.
+        ``{"kind": "policy", "checkpoint", "sha256", "run_dir"}``.
     """
-    path = Path(checkpoint)
-    return {"kind": "policy", "checkpoint": str(path), "sha256": file_sha256(path) if path.is_file() else None}
+    path = Path(checkpoint).resolve()
+    return {"kind": "policy", "checkpoint": str(path), "sha256": file_sha256(path) if path.is_file() else None,
+            "run_dir": str(Path(run_dir).resolve()) if run_dir is not None else None}
 
 
 # -- recording ---------------------------------------------------------------------------------------

@@ -289,3 +289,15 @@ def test_a_field_replaced_by_any_json_value_is_accepted_or_refused_cleanly(path:
         parse_episode(json.dumps(doc), "edited.json")
     except EpisodeError as exc:
         assert str(exc).startswith("edited.json: ")
+
+
+def test_mp4_has_one_frame_per_state(tmp_path: Path) -> None:
+    pytest.importorskip("imageio_ffmpeg")
+    import imageio.v2 as imageio
+
+    from kitchen_sim.render import write_video
+
+    frames = [np.full((270, 560, 3), 40 * k, np.uint8) for k in range(5)]
+    path = write_video(tmp_path / "a.mp4", frames)
+    with imageio.get_reader(path) as reader:
+        assert sum(1 for _ in reader) == 5

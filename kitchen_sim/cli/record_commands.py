@@ -130,7 +130,7 @@ def record_command(args: argparse.Namespace) -> int:
         elif args.random:
             policy, source = random_policy(args.seed), {"kind": "random", "seed": args.seed}
         else:
-            policy, source = loaded.act, {**policy_source(loaded.checkpoint), "run_dir": str(args.run_dir)}
+            policy, source = loaded.act, policy_source(loaded.checkpoint, args.run_dir)
         frames: list[Any] | None = [] if args.video else None
         episode = run_episode(env, policy, source=source, seed=args.seed, start=args.start,
                               max_steps=max_steps, frames=frames, top_down=not args.no_top_down)
