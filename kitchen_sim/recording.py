@@ -26,7 +26,7 @@ import numpy as np
 from kitchen_sim.actions import ACTIONS, Actions, to_action
 from kitchen_sim.errors import EpisodeError, KitchenSimError, UnknownKitchenError
 from kitchen_sim.files import write_text_atomically
-from kitchen_sim.kitchens import display_name, is_spec_path, resolve_scene
+from kitchen_sim.kitchens import BUNDLED, display_name, is_spec_path, resolve_scene
 
 if TYPE_CHECKING:
     from kitchen_sim.env import KitchenEnv
@@ -197,6 +197,14 @@ def policy_source(checkpoint: str | os.PathLike[str], run_dir: str | os.PathLike
 # -- recording ---------------------------------------------------------------------------------------
 
 
+def _portable_scene(kitchen: str | os.PathLike[str]) -> str:
+    """Return a kitchen argument that resolves from any working directory: spec and scene paths made absolute."""
+    scene = str(kitchen)
+    if scene not in BUNDLED and (is_spec_path(scene) or Path(scene).is_dir()):
+        return str(Path(scene).resolve())
+    return scene
+
+
 def kitchen_env(kitchen: str | os.PathLike[str] | Any, env_config: dict[str, Any] | None = None) -> KitchenEnv:
     """Return the env to record in: a given (possibly wrapped) env itself, or a new one for a kitchen.
 
@@ -211,10 +219,7 @@ def kitchen_env(kitchen: str | os.PathLike[str] | Any, env_config: dict[str, Any
 
     if isinstance(getattr(kitchen, "unwrapped", None), KitchenEnv):
         return kitchen.unwrapped
-    scene = str(kitchen)
-    # A spec path is stored absolute, so the episode replays from any working directory.
-    if is_spec_path(scene) or Path(scene).is_dir():
-        scene = str(Path(scene).resolve())
+    scene = _portable_scene(kitchen)
     config = {k: v for k, v in (env_config or {}).items() if k in ENV_KEYS and k != "scene"}
     return KitchenEnv(scene, **config)
 
@@ -335,7 +340,7 @@ def run_episode(
         "version": FORMAT_VERSION,
         "kitchen": name,
         "scene_sha256": scene_sha256(env.world.scene_dir),
-        "env": {k: env.config[k] for k in ENV_KEYS},
+        "env": {**{k: env.config[k] for k in ENV_KEYS}, "scene": _portable_scene(env.config["scene"])},
         "seed": seed,
         "start": start,
         "max_steps": max_steps,
@@ -815,6 +820,7 @@ def record_episode(
     env_config: dict[str, Any] | None = None,
     video: str | None = ".gif",
     map_png: bool = True,
+    optimal: Sequence[Pose] | None = None,
     stem: str | None = None,
     max_steps: int = MAX_STEPS,
     overwrite: bool = False,
@@ -832,6 +838,7 @@ def record_episode(
         env_config: Env arguments when ``kitchen`` is a name (ignored for an env).
         video: ``.gif``, ``.mp4`` or None for no video.
         map_png: Whether to draw the map.
+        optimal: The planner's poses (``plan(...).poses``) for the map; planned here if None.
         stem: File name stem; the kitchen's name if None.
         max_steps: Truncate after this many actions.
         overwrite: Whether existing files may be replaced.
@@ -861,6 +868,6 @@ def record_episode(
 
         write_video(paths["video"], frames or [], overwrite=overwrite)
     if map_png:
-        draw_episode_map(env, episode, paths["map"], overwrite=overwrite)
+        draw_episode_map(env, episode, paths["map"], optimal=optimal, overwrite=overwrite)
     return {"kitchen": name, **{k: (str(v) if v else None) for k, v in paths.items()},
             "frames": len(frames) if frames is not None else 0, "summary": episode["summary"]}
