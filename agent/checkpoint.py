@@ -86,7 +86,9 @@ def load_checkpoint(path: str | os.PathLike[str], *, kind: str | None = None) ->
     try:
         tensors = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - torch raises many types for a damaged file
-        raise CheckpointError(f"{path}: corrupt checkpoint ({type(exc).__name__}: {str(exc).splitlines()[0]})") from exc
+        # torch's own message runs to several sentences of advice about weights_only; the type is enough.
+        raise CheckpointError(f"{path}: corrupt checkpoint, not loadable as plain tensors "
+                              f"({type(exc).__name__})") from exc
     if not isinstance(tensors, dict) or _META_KEY not in tensors:
         raise CheckpointError(f"{path}: not a kitchen_sim checkpoint (no {_META_KEY})")
     try:

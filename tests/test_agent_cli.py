@@ -1,0 +1,57 @@
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from agent.plots import FIGURES
+
+
+def _run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "kitchen_sim", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_train_then_evaluate_through_the_cli(tmp_path):
+    run = tmp_path / "run"
+    done = _run("train", "--kitchens", "grab-apple", "--episodes", "3", "--out", str(run), "--json")
+    assert done.returncode == 0, done.stderr
+    doc = json.loads(done.stdout)
+    assert doc["kitchens"][0]["episodes"] == 3
+    for name in ("config.json", "metrics.csv", "eval.json", "checkpoints/state.pt", "checkpoints/policy-grab-apple.pt"):
+        assert (run / name).is_file(), name
+    for name in FIGURES:
+        assert (run / "plots" / name).is_file(), name
+    header = (run / "metrics.csv").read_text().splitlines()[0].split(",")
+    assert header[:8] == ["kitchen", "episode", "return", "avg_return_100", "goals", "actions", "fails", "epsilon"]
+    assert json.loads((run / "config.json").read_text())["until_optimal"] is True
+    evaluated = _run("evaluate", str(run), "--json")
+    assert evaluated.returncode == 0, evaluated.stderr
+    rows = json.loads(evaluated.stdout)["kitchens"]
+    assert [set(r) for r in rows] == [{"name", "success", "actions", "fails", "optimal_actions"}]
+    assert rows[0]["name"] == "grab-apple" and rows[0]["optimal_actions"] == doc["kitchens"][0]["optimal_actions"]
+    again = _run("train", "--kitchens", "grab-apple", "--episodes", "3", "--out", str(run))
+    assert again.returncode == 2 and "--resume" in again.stderr
+
+
+def test_corrupt_checkpoint_exits_2_with_one_line(tmp_path):
+    run = tmp_path / "run"
+    done = _run("train", "--kitchens", "grab-apple", "--episodes", "1", "--out", str(run), "--no-progress")
+    assert done.returncode == 0, done.stderr
+    (run / "checkpoints" / "policy-grab-apple.pt").write_bytes(b"not a checkpoint")
+    done = _run("evaluate", str(run), "--json")
+    assert done.returncode == 2 and done.stdout == ""
+    errors = [line for line in done.stderr.splitlines() if "error" in line]
+    assert len(errors) == 1 and "Traceback" not in done.stderr
+    assert "policy-grab-apple.pt: corrupt checkpoint" in errors[0] and len(errors[0]) < 300
+
+
+def test_bad_arguments_exit_2():
+    assert _run("train", "--kitchens", "no-such-kitchen").returncode == 2
+    assert _run("train", "--resume", "x", "--seed", "3").returncode == 2
+    assert _run("evaluate", "/nonexistent/run").returncode == 2
+
+
+def test_learner_commands_do_not_import_torch_at_startup():
+    code = "import sys, kitchen_sim.cli as c; c.build_parser(); print('torch' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60).stdout
+    assert out.strip() == "False"

@@ -1,0 +1,88 @@
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import pytest
+import torch
+
+from agent.checkpoint import load_checkpoint, save_checkpoint
+from agent.config import TrainConfig
+from agent.learner import DoubleDQN
+from agent.policy import load_policy
+from agent.train import Trainer, resume, train
+from kitchen_sim.errors import CheckpointError
+
+# A tiny budget: short episodes, a checkpoint every two episodes, no early stop.
+TINY = TrainConfig(kitchens=("grab-apple",), episodes=5, max_steps=25, checkpoint_interval=2, buffer_size=500)
+
+
+def test_same_seed_gives_identical_metrics_and_another_seed_does_not(tmp_path):
+    train(TINY, tmp_path / "a")
+    train(TINY, tmp_path / "b")
+    train(replace(TINY, seed=1), tmp_path / "c")
+    a = (tmp_path / "a" / "metrics.csv").read_text()
+    assert a == (tmp_path / "b" / "metrics.csv").read_text()
+    assert a != (tmp_path / "c" / "metrics.csv").read_text()
+    assert len(a.splitlines()) == 1 + TINY.episodes
+    assert json.loads((tmp_path / "a" / "config.json").read_text()) == TINY.to_json()
+
+
+def test_interrupted_then_resumed_run_equals_an_uninterrupted_one(tmp_path, monkeypatch):
+    train(TINY, tmp_path / "whole")
+    real = Trainer._episode
+    calls = {"n": 0}
+
+    def interrupted(self, index, env):
+        calls["n"] += 1
+        if calls["n"] == 4:  # after the round-2 checkpoint and one more written row
+            raise KeyboardInterrupt
+        return real(self, index, env)
+
+    monkeypatch.setattr(Trainer, "_episode", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        train(TINY, tmp_path / "cut")
+    monkeypatch.setattr(Trainer, "_episode", real)
+    assert len((tmp_path / "cut" / "metrics.csv").read_text().splitlines()) == 1 + 3
+    resume(tmp_path / "cut")
+    assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "whole" / "metrics.csv").read_text()
+    whole, _ = load_checkpoint(tmp_path / "whole" / "checkpoints" / "policy-grab-apple.pt")
+    cut, _ = load_checkpoint(tmp_path / "cut" / "checkpoints" / "policy-grab-apple.pt")
+    for key, value in whole["online"].items():
+        assert torch.equal(value, cut["online"][key])
+
+
+def test_corrupt_or_mismatched_state_raises_checkpoint_error(tmp_path):
+    train(TINY, tmp_path / "run")
+    state = tmp_path / "run" / "checkpoints" / "state.pt"
+    state.write_bytes(state.read_bytes()[:100])
+    with pytest.raises(CheckpointError, match="corrupt"):
+        resume(tmp_path / "run")
+    train(TINY, tmp_path / "other")
+    config = json.loads((tmp_path / "other" / "config.json").read_text())
+    config["seed"] = 7
+    (tmp_path / "other" / "config.json").write_text(json.dumps(config))
+    with pytest.raises(CheckpointError, match="another config"):
+        resume(tmp_path / "other")
+    with pytest.raises(CheckpointError, match="does not match"):
+        load_policy(tmp_path / "other", "grab-apple")
+
+
+def test_checkpoint_round_trip_keeps_nesting_and_loads_weights_only(tmp_path):
+    learner = DoubleDQN(255, 12, TINY)
+    batch_obs = torch.rand(64, 255)
+    learner.optimizer.zero_grad()
+    learner.online(batch_obs).sum().backward()
+    learner.optimizer.step()
+    state = {"learner": learner.state_dict(), "rng": torch.get_rng_state()}
+    path = save_checkpoint(tmp_path / "x.pt", state, {"kind": "test", "numbers": [1, 2.5]})
+    raw = torch.load(path, weights_only=True)
+    assert all(isinstance(v, torch.Tensor) for v in raw.values())
+    loaded, meta = load_checkpoint(path, kind="test")
+    assert meta["numbers"] == [1, 2.5]
+    other = DoubleDQN(255, 12, replace(TINY, seed=3))
+    other.load_state_dict(loaded["learner"])
+    assert torch.equal(other.online(batch_obs), learner.online(batch_obs))
+    assert other.optimizer.state_dict()["state"][0]["step"] == learner.optimizer.state_dict()["state"][0]["step"]
+    with pytest.raises(CheckpointError, match="expected 'policy'"):
+        load_checkpoint(path, kind="policy")
