@@ -2,7 +2,7 @@
 
 Prints the frame size, then the best and median wall time over the repeats for the three parts:
 rendering the 21 captioned frames (TinyRenderer camera view plus top-down view), encoding the GIF, and
-both together. The env steps themselves are taken beforehand and are not timed.
+both together. The env steps between frames are not timed.
 """
 
 from __future__ import annotations
@@ -25,28 +25,24 @@ def main() -> None:
     parser.add_argument("--no-top-down", action="store_true")
     args = parser.parse_args()
     env = KitchenEnv(args.kitchen)
-    policy = random_policy(0)
-    obs, _ = env.reset(seed=0)
-    states = [env.get_state()]
-    records = []
-    for _ in range(STEPS):
-        obs, reward, terminated, _, info = env.step(policy(obs))
-        states.append(env.get_state())
-        records.append({**info, "reward": reward, "terminated": terminated})
     render_times, encode_times = [], []
     for _ in range(args.repeat):
+        policy = random_policy(0)
         renderer = FrameRenderer(env.world, top_down=not args.no_top_down)
-        start = time.perf_counter()
+        obs, _ = env.reset(seed=0)
+        rendering = 0.0
         frames = []
-        for t, state in enumerate(states):
-            env.set_state(state)
-            lines = caption_lines(args.kitchen, t, records[t - 1] if t else None, 0.0, env.task)
-            frames.append(renderer.frame(lines))
-        middle = time.perf_counter()
+        for t in range(STEPS + 1):
+            if t:
+                obs, reward, terminated, _, info = env.step(policy(obs))
+                record = {**info, "reward": reward, "terminated": terminated}
+            start = time.perf_counter()
+            frames.append(renderer.frame(caption_lines(args.kitchen, t, record if t else None, 0.0, env.task)))
+            rendering += time.perf_counter() - start
+        start = time.perf_counter()
         data = encode_gif(frames)
-        end = time.perf_counter()
-        render_times.append(middle - start)
-        encode_times.append(end - middle)
+        encode_times.append(time.perf_counter() - start)
+        render_times.append(rendering)
     totals = [r + e for r, e in zip(render_times, encode_times, strict=True)]
     height, width = frames[0].shape[:2]
     print(f"kitchen {args.kitchen}: {len(frames)} frames of {width}x{height} px, GIF {len(data) / 1024:.0f} KiB")

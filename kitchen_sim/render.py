@@ -9,7 +9,9 @@ costs one camera render, not two.
 
 from __future__ import annotations
 
+import functools
 import importlib.util
+import io
 import math
 import os
 import tempfile
@@ -39,21 +41,6 @@ MARGIN = 0.3
 HIDDEN = (-100.0, -100.0, -10.0)
 """Where the robot body waits while the top-down background is rendered without it."""
 
-_FONT: ImageFont.ImageFont | ImageFont.FreeTypeFont | None = None
-
-
-def sync_robot(world: KitchenWorld) -> None:
-    """Move the robot's PyBullet body to the world's pose, which physics queries otherwise do lazily.
-
-    Args:
-        world: The world.
-    """
-    sync = getattr(world, "sync_robot", None)
-    if callable(sync):
-        sync()
-    else:
-        world._place_robot(world.pose.cell, world.pose.heading)
-
 
 def _rgb(image: object, width: int, height: int) -> np.ndarray:
     return np.asarray(image, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
@@ -73,7 +60,7 @@ def camera_frame(world: KitchenWorld, size: tuple[int, int] = CAMERA_SIZE) -> np
         An (height, width, 3) uint8 image.
     """
     width, height = size
-    sync_robot(world)
+    world.sync_robot()
     eye = world.eye(world.pose)
     fx, fy = HEADING_VECTORS[world.pose.heading]
     view = pybullet.computeViewMatrix(eye.tolist(), [eye[0] + fx, eye[1] + fy, eye[2]], [0, 0, 1])
@@ -131,7 +118,7 @@ class TopDownView:
                                             renderer=pybullet.ER_TINY_RENDERER,
                                             flags=pybullet.ER_NO_SEGMENTATION_MASK, physicsClientId=c)
         finally:
-            sync_robot(world)
+            world.sync_robot()
         return _rgb(image[2], self.size, self.size)
 
     def frame(self, pose: Pose | None = None) -> np.ndarray:
@@ -167,11 +154,13 @@ class TopDownView:
         return np.asarray(image)
 
 
+@functools.cache
 def _font() -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
-    global _FONT
-    if _FONT is None:
-        _FONT = ImageFont.load_default(size=11)
-    return _FONT
+    try:
+        return ImageFont.load_default(size=11)
+    except (TypeError, ImportError, OSError):
+        # Pillow before 10.1, or built without FreeType, only has its fixed bitmap font.
+        return ImageFont.load_default()
 
 
 def caption(image: np.ndarray, lines: Sequence[str], *, alert: bool = False) -> np.ndarray:
@@ -228,18 +217,28 @@ class FrameRenderer:
 def encode_gif(frames: Sequence[np.ndarray], fps: float = 4.0) -> bytes:
     """Encode frames as a looping GIF.
 
+    Each frame gets its own 256-colour palette from Pillow's fast octree quantiser, without
+    dithering: the flat-shaded renders need no dithering, and this is several times faster than
+    the default median-cut quantiser.
+
     Args:
         frames: Equal-sized (H, W, 3) uint8 frames.
         fps: Frames per second.
 
     Returns:
         The GIF bytes.
-    """
-    import imageio.v3 as iio
 
-    if not frames:
+    Raises:
+        ValueError: Without frames.
+    """
+    if not len(frames):
         raise ValueError("a video needs at least one frame")
-    return iio.imwrite("<bytes>", np.stack(frames), extension=".gif", duration=1000.0 / fps, loop=0)
+    images = [Image.fromarray(np.ascontiguousarray(f)).quantize(256, method=Image.Quantize.FASTOCTREE,
+                                                                dither=Image.Dither.NONE) for f in frames]
+    buffer = io.BytesIO()
+    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
+                   loop=0)
+    return buffer.getvalue()
 
 
 def write_video(path: str | os.PathLike[str], frames: Sequence[np.ndarray], *, fps: float = 4.0,
