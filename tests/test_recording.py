@@ -301,3 +301,16 @@ def test_mp4_has_one_frame_per_state(tmp_path: Path) -> None:
     path = write_video(tmp_path / "a.mp4", frames)
     with imageio.get_reader(path) as reader:
         assert sum(1 for _ in reader) == 5
+
+
+def test_recording_is_byte_for_byte_reproducible() -> None:
+    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.recording import run_episode
+
+    texts = []
+    for _ in range(2):
+        env = KitchenEnv("open-fridge")
+        texts.append(dumps(run_episode(env, random_policy(11), source={"kind": "random", "seed": 11}, seed=11,
+                                       max_steps=30)))
+        env.close()
+    assert texts[0] == texts[1]
