@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import operator
 import os
 from dataclasses import dataclass
 from typing import Any
@@ -48,7 +49,7 @@ class _Step:
     reward: float
     terminated: bool
     info: dict[str, Any]
-    snapshot: dict[str, Any] | None
+    signature: int
 
 
 _ROTATE = {Actions.RotateLeft: 1, Actions.RotateRight: -1}
@@ -145,6 +146,8 @@ class KitchenEnv(gymnasium.Env):
                                   reach_distance=reach_distance, cache=cache)
         self.interaction_target = interaction_target
         self.cache = cache
+        # Only the deterministic target rule has transitions that can be replayed from a table.
+        self._replayable = cache and interaction_target == "nearest"
         self.render_mode = render_mode
         self.config = {"scene": str(scene), "obs_mode": obs_mode, "interaction_target": interaction_target,
                        "fov": fov, "visibility_distance": visibility_distance, "reach_distance": reach_distance}
@@ -243,15 +246,18 @@ class KitchenEnv(gymnasium.Env):
             ValueError: For an unknown action.
         """
         try:
-            a = ACTIONS[action] if action >= 0 else to_action(action)
-        except (TypeError, IndexError):
-            a = to_action(action)
-        if self.cache and self.interaction_target == "nearest":
-            hit = self._steps.get((self._key, a))
+            index = operator.index(action)
+        except TypeError:
+            index = int(to_action(action))
+        if not 0 <= index < len(ACTIONS):
+            raise ValueError(f"Unknown action: {action}")
+        # Keys hold the plain int: hashing an Enum member runs Python code, an int does not.
+        key = (self._key, index)
+        if self._replayable:
+            hit = self._steps.get(key)
             if hit is not None:
                 return self._replay(hit)
-        key = (self._key, a)
-        before = self.world.signature
+        a = ACTIONS[index]
         outcome = self._act(a)
         done = False
         completed = False
@@ -265,17 +271,12 @@ class KitchenEnv(gymnasium.Env):
         info = self._info(percept, outcome, a, completed)
         obs = self._observe(percept)
         self._key = self._state_key()
-        if self.cache and self.interaction_target == "nearest":
-            changed = self.world.signature != before
-            self._steps[key] = _Step(self._key, self.world.pose, obs, reward, done, info,
-                                     self.world.get_state() if changed else None)
+        if self._replayable:
+            self._steps[key] = _Step(self._key, self.world.pose, obs, reward, done, info, self.world.signature)
         return obs.copy(), reward, done, False, dict(info)
 
     def _replay(self, hit: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        if hit.snapshot is not None:
-            self.world.set_state(hit.snapshot)
-        else:
-            self.world.pose = hit.pose
+        self.world.restore(hit.signature, hit.pose)
         self.subgoal = hit.key[2]
         self._key = hit.key
         return hit.obs.copy(), hit.reward, hit.terminated, False, dict(hit.info)

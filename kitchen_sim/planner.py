@@ -76,12 +76,8 @@ class _Searcher:
 
     def goto(self, key: tuple[Any, ...]) -> None:
         pose, sig, subgoal = key
-        env, world = self.env, self.env.world
-        if world.signature != sig:
-            state = dict(self.snapshots[sig])
-            state["pose"] = list(pose)
-            world.set_state(state)
-        world.pose = pose
+        env = self.env
+        env.world.restore(sig, pose)
         env.subgoal = subgoal
         env._key = key
 

@@ -150,8 +150,10 @@ class KitchenWorld:
         self.start_pose = Pose(cell[0], cell[1], (int(start["heading"]) // 90) % 4)
         self.pose = self.start_pose
         self.held: str | None = None
+        self._derived: dict[int, tuple[Any, ...]] = {}
+        self._records: dict[int, tuple[Any, ...]] = {}
+        self._changed()
         self._initial = self.get_state()
-        self._update_signature()
         self._initial_signature = self._signature
 
     def _load(self) -> None:
@@ -165,6 +167,7 @@ class KitchenWorld:
         # Poses of movable bodies as the world last set them: the exact values snapshots carry, since
         # PyBullet's read-back of a quaternion can differ from what was set in the last bit.
         self._body_poses: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+        self._joints: dict[str, float] = {}
         for k, body in enumerate(self.manifest["bodies"]):
             where = f"{self.scene_dir / MANIFEST}: bodies[{k}]"
             try:
@@ -195,13 +198,13 @@ class KitchenWorld:
             if obj.openable:
                 obj.door_joint = 0
                 pybullet.setCollisionFilterGroupMask(uid, 0, GROUP_MOVABLE, 0xFF, physicsClientId=c)
-                angle = OPEN_ANGLE if states["isOpen"] else 0.0
-                pybullet.resetJointState(uid, 0, angle, physicsClientId=c)
+                self._set_joint(ident, OPEN_ANGLE if states["isOpen"] else 0.0, obj)
             self.objects[ident] = obj
             self._uid_to_object[uid] = ident
             del kind
         self._order = tuple(sorted(self.objects))
-        self._refresh_samples()
+        self._openable = tuple(k for k in self._order if self.objects[k].openable)
+        self._ordered = tuple(self.objects[k] for k in self._order)
 
     def _load_urdf(self, path: Path, position: tuple[float, ...], yaw_deg: float, fixed: bool = True) -> int:
         if not path.is_file():
@@ -267,7 +270,9 @@ class KitchenWorld:
         self._collide_cache.clear()
         self._percept_cache.clear()
         self._reach_cache.clear()
-        self._refresh_samples()
+        self._derived.clear()
+        self._records.clear()
+        self._changed()
 
     def sync_robot(self) -> None:
         """Move the robot's PyBullet body to its current pose (it is moved lazily, only for queries)."""
@@ -441,17 +446,48 @@ class KitchenWorld:
 
     # -- signatures ----------------------------------------------------------------------------
 
-    def _update_signature(self) -> None:
-        c = self._client
-        joints = tuple(round(pybullet.getJointState(o.uid, 0, physicsClientId=c)[0], ROUND)
-                       for o in (self.objects[k] for k in self._order) if o.openable)
-        positions = tuple(self._body_poses[name] for name in self._movable)
-        self._geom_sig = self._intern("geometry", (joints, self.held, positions))
-        self._update_switches()
+    def _set_joint(self, name: str, angle: float, obj: WorldObject | None = None) -> None:
+        obj = obj or self.objects[name]
+        angle = round(float(angle), ROUND)
+        self._joints[name] = angle
+        pybullet.resetJointState(obj.uid, obj.door_joint, angle, physicsClientId=self._client)
 
     def _update_switches(self) -> None:
         self._state_sig = self._intern("switches", tuple(self.objects[k].states["isToggled"] for k in self._order))
         self._signature = self._intern("world", (self._geom_sig, self._state_sig))
+        if self._signature not in self._records:
+            self._records[self._signature] = (
+                self._geom_sig, self._state_sig, self.held, dict(self._body_poses), dict(self._joints),
+                tuple((o.states["isOpen"], o.states["isPickedUp"], o.states["isToggled"]) for o in self._ordered))
+
+    def restore(self, signature: int, pose: Pose) -> None:
+        """Return to a world state seen before, by its signature, and a pose: the fast `set_state`.
+
+        Only what differs from the current state is touched in PyBullet, and the geometry-derived
+        data is reused, so this costs microseconds.
+
+        Args:
+            signature: A value `signature` had earlier in this world.
+            pose: The robot pose to take.
+
+        Raises:
+            KeyError: If this world never had that signature.
+        """
+        if signature != self._signature:
+            geom, switches, held, bodies, joints, dynamic = self._records[signature]
+            for name, body_pose in bodies.items():
+                if self._body_poses[name] != body_pose:
+                    self._set_body_pose(name, *body_pose)
+            for name, angle in joints.items():
+                if self._joints[name] != angle:
+                    self._set_joint(name, angle)
+            for obj, (is_open, picked, toggled) in zip(self._ordered, dynamic, strict=True):
+                states = obj.states
+                states["isOpen"], states["isPickedUp"], states["isToggled"] = is_open, picked, toggled
+            self.held = held
+            self._load_derived(geom)
+            self._geom_sig, self._state_sig, self._signature = geom, switches, signature
+        self.pose = pose
 
     def _intern(self, kind: str, value: tuple[Any, ...]) -> int:
         """Map a (large) signature tuple to a small int, so cache keys hash fast."""
@@ -546,8 +582,7 @@ class KitchenWorld:
             return Outcome(False, "no free space in front", obj.id)
         lo, hi = pybullet.getAABB(obj.uid, -1, physicsClientId=c)
         half = (hi[2] - lo[2]) / 2
-        pybullet.resetBasePositionAndOrientation(obj.uid, (tx, ty, hit[3][2] + half + 0.002), (0, 0, 0, 1),
-                                                 physicsClientId=c)
+        self._set_body_pose(obj.id, (tx, ty, hit[3][2] + half + 0.002), (0.0, 0.0, 0.0, 1.0))
         if self._contacts(obj.uid, -1, set()):
             self._set_body_pose(obj.id, PARK, (0.0, 0.0, 0.0, 1.0))
             pybullet.performCollisionDetection(physicsClientId=c)
@@ -567,6 +602,12 @@ class KitchenWorld:
     def _settle(self, name: str) -> None:
         c = self._client
         uid = self._uid_of(name)
+        # Contact manifolds persist between steps and warm-start the solver; dropping the body's old
+        # pairs first makes the settled pose depend only on where it was released.
+        release = self._body_poses[name]
+        pybullet.resetBasePositionAndOrientation(uid, PARK, (0, 0, 0, 1), physicsClientId=c)
+        pybullet.performCollisionDetection(physicsClientId=c)
+        pybullet.resetBasePositionAndOrientation(uid, *release, physicsClientId=c)
         pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
         pybullet.setTimeStep(SETTLE_DT, physicsClientId=c)
         pybullet.changeDynamics(uid, -1, mass=0.2, rollingFriction=0.01, spinningFriction=0.01,
@@ -604,9 +645,10 @@ class KitchenWorld:
             pybullet.resetJointState(obj.uid, obj.door_joint, angle, physicsClientId=c)
             hits = self._contacts(obj.uid, obj.door_joint, set())
             if hits:
-                pybullet.resetJointState(obj.uid, obj.door_joint, start, physicsClientId=c)
+                self._set_joint(object_id, start, obj)
                 names = ", ".join("robot" if h == self.robot else self._uid_to_name.get(h, str(h)) for h in hits)
                 return Outcome(False, f"door swing blocked by {names}", object_id)
+        self._set_joint(object_id, end, obj)
         obj.states["isOpen"] = open_
         self._changed()
         return Outcome(True, target=object_id)
@@ -633,8 +675,23 @@ class KitchenWorld:
         return Outcome(True, target=object_id)
 
     def _changed(self) -> None:
-        self._refresh_samples()
-        self._update_signature()
+        """Recompute signatures after a change, and the geometry-derived data unless this geometry was seen."""
+        positions = tuple(self._body_poses[name] for name in self._movable)
+        joints = tuple(self._joints[k] for k in self._openable)
+        self._geom_sig = self._intern("geometry", (joints, self.held, positions))
+        if self._geom_sig in self._derived:
+            self._load_derived(self._geom_sig)
+        else:
+            self._refresh_samples()
+            self._derived[self._geom_sig] = (
+                {k: (o.samples, o.center) for k, o in self.objects.items()}, self._visible_ids, self._points,
+                self._owners, self._owner_uids, self._centers)
+        self._update_switches()
+
+    def _load_derived(self, geom: int) -> None:
+        per_object, self._visible_ids, self._points, self._owners, self._owner_uids, self._centers = self._derived[geom]
+        for k, (samples, center) in per_object.items():
+            self.objects[k].samples, self.objects[k].center = samples, center
 
     # -- snapshots -----------------------------------------------------------------------------
 
@@ -644,14 +701,12 @@ class KitchenWorld:
         Returns:
             ``{"pose": [i, j, heading], "held", "joints", "bodies", "states"}``.
         """
-        c = self._client
         bodies = {name: {"position": list(pos), "orientation": list(quat)}
                   for name, (pos, quat) in self._body_poses.items()}
         return {
             "pose": [self.pose.i, self.pose.j, self.pose.heading],
             "held": self.held,
-            "joints": {k: pybullet.getJointState(o.uid, 0, physicsClientId=c)[0]
-                       for k, o in sorted(self.objects.items()) if o.openable},
+            "joints": dict(sorted(self._joints.items())),
             "bodies": bodies,
             "states": {k: {p: o.states[p] for p in sorted(DYNAMIC_PROPERTIES)} for k, o in sorted(self.objects.items())},
         }
@@ -665,7 +720,6 @@ class KitchenWorld:
         Raises:
             ValueError: If the snapshot does not fit this kitchen.
         """
-        c = self._client
         try:
             i, j, heading = (int(v) for v in state["pose"])
             held = state["held"]
@@ -674,25 +728,24 @@ class KitchenWorld:
             for name, body in state["bodies"].items():
                 if name not in self._body_poses:
                     raise ValueError(f"{name!r} is not a movable body of {self.name}")
-                self._set_body_pose(name, tuple(body["position"]), tuple(body["orientation"]))
+                pose = (tuple(body["position"]), tuple(body["orientation"]))
+                # Only bodies that differ are moved: restoring a snapshot is on the env's hot path.
+                if self._body_poses[name] != pose:
+                    self._set_body_pose(name, *pose)
             for name, angle in state["joints"].items():
-                obj = self.objects[name]
-                pybullet.resetJointState(obj.uid, obj.door_joint, float(angle), physicsClientId=c)
+                if self._joints[name] != angle:
+                    self._set_joint(name, angle)
             for name, props in state["states"].items():
                 self.objects[name].states.update({p: bool(v) for p, v in props.items() if p in DYNAMIC_PROPERTIES})
         except (KeyError, TypeError, StopIteration) as exc:
             raise ValueError(f"snapshot does not fit kitchen {self.name}: {exc!r}") from None
-        pybullet.performCollisionDetection(physicsClientId=c)
         self.pose = Pose(i, j, heading % 4)
         self.held = held
         self._changed()
 
     def reset(self) -> None:
         """Restore the kitchen's initial state (cheaply, when only the pose has changed)."""
-        if self._signature == self._initial_signature and self.held is None:
-            self.pose = self.start_pose
-        else:
-            self.set_state(self._initial)
+        self.restore(self._initial_signature, self.start_pose)
 
     def object_ids(self, object_type: str) -> tuple[str, ...]:
         """Return the ids of the objects of a type.
