@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 
@@ -11,13 +12,8 @@ class QNetwork(nn.Module):
 
     def __init__(self, obs_dim: int, n_actions: int, hidden: tuple[int, ...] = (64, 64)) -> None:
         super().__init__()
-        layers: list[nn.Module] = []
-        width = obs_dim
-        for h in hidden:
-            layers += [nn.Linear(width, h), nn.ReLU()]
-            width = h
-        layers.append(nn.Linear(width, n_actions))
-        self.layers = nn.Sequential(*layers)
+        widths = [obs_dim, *hidden, n_actions]
+        self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(widths[:-1], widths[1:], strict=True))
         self.obs_dim = obs_dim
         self.n_actions = n_actions
         self.hidden = tuple(hidden)
@@ -31,4 +27,12 @@ class QNetwork(nn.Module):
         Returns:
             ``[B, n_actions]`` or ``[n_actions]``.
         """
-        return self.layers(obs)
+        # Calling F.linear on the parameters skips nn.Module dispatch, a large share of the cost
+        # for layers this small (the learner runs three forward passes per env step).
+        x = obs
+        last = len(self.layers) - 1
+        for i, layer in enumerate(self.layers):
+            x = F.linear(x, layer.weight, layer.bias)
+            if i < last:
+                x = torch.relu(x)
+        return x

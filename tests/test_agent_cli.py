@@ -45,10 +45,14 @@ def test_corrupt_checkpoint_exits_2_with_one_line(tmp_path):
     assert "policy-grab-apple.pt: corrupt checkpoint" in errors[0] and len(errors[0]) < 300
 
 
-def test_bad_arguments_exit_2():
-    assert _run("train", "--kitchens", "no-such-kitchen").returncode == 2
-    assert _run("train", "--resume", "x", "--seed", "3").returncode == 2
-    assert _run("evaluate", "/nonexistent/run").returncode == 2
+def test_bad_arguments_exit_2(capsys):
+    from kitchen_sim.cli import main
+
+    assert main(["train", "--kitchens", "no-such-kitchen"]) == 2
+    assert main(["train", "--resume", "x", "--seed", "3"]) == 2
+    assert "drop --seed" in capsys.readouterr().err
+    assert main(["evaluate", "/nonexistent/run"]) == 2
+    assert "not a training run" in capsys.readouterr().err
 
 
 def test_learner_commands_do_not_import_torch_at_startup():
