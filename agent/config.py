@@ -16,6 +16,7 @@ from typing import Any
 PROTOCOLS = ("per-kitchen", "multitask")
 OBS_MODES = ("paper", "goal")
 START_MODES = ("fixed", "random")
+REWARD_MODES = ("paper", "potential")
 
 
 @dataclass(frozen=True)
@@ -73,6 +74,10 @@ class TrainConfig:
     hidden: tuple[int, ...] = (64, 64)
     """Hidden layer widths of the ReLU MLP."""
 
+    reward: str = "paper"
+    """The env's reward: ``paper`` (Figure 1 exactly) or ``potential`` (Figure 1's goal terms as a
+    potential, which keeps the shortest completion optimal; see `kitchen_sim.env.KitchenEnv`)."""
+
     train_start: str = "fixed"
     """Where training episodes start: ``fixed`` (the kitchen's start pose, as in the paper) or ``random``
     (a random reachable cell and heading, an exploration aid). Evaluation always starts fixed."""
@@ -102,6 +107,8 @@ class TrainConfig:
             raise ValueError(f"obs_mode: {self.obs_mode!r} is not one of {', '.join(OBS_MODES)}")
         if self.protocol == "multitask" and self.obs_mode != "goal":
             raise ValueError("obs_mode: the multitask protocol needs obs_mode='goal' (the task must be observed)")
+        if self.reward not in REWARD_MODES:
+            raise ValueError(f"reward: {self.reward!r} is not one of {', '.join(REWARD_MODES)}")
         if self.train_start not in START_MODES:
             raise ValueError(f"train_start: {self.train_start!r} is not one of {', '.join(START_MODES)}")
         if not self.kitchens:

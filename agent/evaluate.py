@@ -74,7 +74,7 @@ def evaluate_run(run_dir: str | os.PathLike[str]) -> dict[str, Any]:
     rows = []
     for scene, name in zip(config.kitchens, kitchen_names(config), strict=True):
         policy = load_policy(run_dir, name)
-        env = KitchenEnv(scene, obs_mode=config.obs_mode)
+        env = KitchenEnv(scene, obs_mode=config.obs_mode, reward=config.reward, gamma=config.gamma)
         try:
             result = greedy_rollout(env, policy, config.max_steps)
         finally:

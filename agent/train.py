@@ -141,7 +141,8 @@ class Trainer:
     def _run_phase(self, metrics: TextIO) -> None:
         config = self.config
         group = self.phases[self.phase]
-        envs = {i: KitchenEnv(config.kitchens[i], obs_mode=config.obs_mode) for i in group}
+        envs = {i: KitchenEnv(config.kitchens[i], obs_mode=config.obs_mode, reward=config.reward,
+                                 gamma=config.gamma) for i in group}
         if self.learner is None:
             self._fresh_phase(int(envs[group[0]].action_space.n))
         label = "multitask" if len(group) > 1 else self.names[group[0]]

@@ -17,6 +17,7 @@ from kitchen_sim.visibility import HEADING_VECTORS, Percept
 from kitchen_sim.world import KitchenWorld, Outcome, Pose
 
 TARGET_RULES = ("nearest", "goal")
+REWARD_MODES = ("paper", "potential")
 POSITION_BOUND = 100.0
 """Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
 STATE_VERSION = 1
@@ -98,9 +99,17 @@ class KitchenEnv(gymnasium.Env):
     `kitchen_sim.encoding.index_table(mode)` lists every index by name.
 
     ## Rewards
-    Figure 1 of the paper, checked in this order: -1 if the action failed (the state is unchanged);
-    1 if it completed the current sub-goal; 0.5 if an object of the current sub-goal's type is
-    reachable; 0.5 / distance if one is visible; 0 otherwise.
+    ``reward="paper"`` (default) is Figure 1 of the paper, checked in this order: -1 if the action
+    failed (the state is unchanged); 1 if it completed the current sub-goal; 0.5 if an object of the
+    current sub-goal's type is reachable; 0.5 / distance if one is visible; 0 otherwise.
+
+    With a discount of 0.99 and truncation that bootstraps, Figure 1 makes lingering beside the goal
+    (0.5 a step, worth up to 50) better than completing it (1), so the return-optimal policy never
+    finishes. ``reward="potential"`` keeps Figure 1's terms but uses its goal terms as a potential
+    (Ng et al., 1999): ``r = task + gamma * phi(s') - phi(s)``, where ``task`` is -1 for a failure and
+    1 for a completed sub-goal, ``phi`` is Figure 1's 0.5 / 0.5-over-distance / 0 term, and
+    ``phi = 0`` once the task is done. The optimal policy is then the shortest completion, the
+    planner's. ``gamma`` should match the learner's discount.
 
     ## Starting State
     The kitchen's start pose from its spec, with every object as the spec places it. ``reset`` with
@@ -115,7 +124,8 @@ class KitchenEnv(gymnasium.Env):
     ``scene`` (bundled name, spec path or scene directory), ``obs_mode`` (``paper`` | ``goal``),
     ``interaction_target`` (``nearest`` | ``goal``), ``fov`` (degrees, 90), ``visibility_distance``
     (m, 2.0), ``reach_distance`` (m, 1.5), ``cache`` (True), ``task`` (a list of (action, type)
-    pairs overriding the spec's task), ``render_mode`` (None | ``rgb_array``).
+    pairs overriding the spec's task), ``reward`` (``paper`` | ``potential``), ``gamma`` (0.99, for
+    the potential), ``render_mode`` (None | ``rgb_array``).
 
     ## Version History
     * v0: initial release.
@@ -134,8 +144,16 @@ class KitchenEnv(gymnasium.Env):
         reach_distance: float = 1.5,
         cache: bool = True,
         task: list[tuple[str, str]] | None = None,
+        reward: str = "paper",
+        gamma: float = 0.99,
         render_mode: str | None = None,
     ) -> None:
+        if reward not in REWARD_MODES:
+            raise ValueError(f"Unknown reward: {reward!r} (expected one of {REWARD_MODES})")
+        if not 0 < gamma <= 1:
+            raise ValueError(f"gamma must lie in (0, 1], got {gamma}")
+        self.reward_mode = reward
+        self.gamma = gamma
         if interaction_target not in TARGET_RULES:
             raise ValueError(f"Unknown interaction_target: {interaction_target!r} (expected one of {TARGET_RULES})")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -150,7 +168,8 @@ class KitchenEnv(gymnasium.Env):
         self._replayable = cache and interaction_target == "nearest"
         self.render_mode = render_mode
         self.config = {"scene": str(scene), "obs_mode": obs_mode, "interaction_target": interaction_target,
-                       "fov": fov, "visibility_distance": visibility_distance, "reach_distance": reach_distance}
+                       "fov": fov, "visibility_distance": visibility_distance, "reach_distance": reach_distance,
+                       "reward": reward, "gamma": gamma}
         raw_task = task if task is not None else [(g["action"], g["object"]) for g in self.world.manifest["task"]]
         self.task: tuple[SubGoal, ...] = tuple(SubGoal(to_action(a), t) for a, t in raw_task)
         if not self.task:
@@ -258,6 +277,7 @@ class KitchenEnv(gymnasium.Env):
             if hit is not None:
                 return self._replay(hit)
         a = ACTIONS[index]
+        before = self._shaping(self.world.percept()) if self.reward_mode == "potential" else 0.0
         outcome = self._act(a)
         done = False
         completed = False
@@ -267,7 +287,7 @@ class KitchenEnv(gymnasium.Env):
             self.subgoal += 1
             done = self.subgoal == len(self.task)
         percept = self.world.percept()
-        reward = self._reward(outcome, completed, percept)
+        reward = self._reward(outcome, completed, percept, before)
         info = self._info(percept, outcome, a, completed)
         obs = self._observe(percept)
         self._key = self._state_key()
@@ -321,11 +341,19 @@ class KitchenEnv(gymnasium.Env):
             return fits[int(self.np_random.integers(len(fits)))].object_id
         return min(fits, key=lambda s: (s.angle, s.distance, s.object_id)).object_id
 
-    def _reward(self, outcome: Outcome, completed: bool, percept: Percept) -> float:
+    def _reward(self, outcome: Outcome, completed: bool, percept: Percept, before: float) -> float:
+        if self.reward_mode == "potential":
+            task = -1.0 if not outcome.ok else (1.0 if completed else 0.0)
+            after = 0.0 if self.current_subgoal is None else self._shaping(percept)
+            return task + self.gamma * after - before
         if not outcome.ok:
             return -1.0
         if completed:
             return 1.0
+        return self._shaping(percept)
+
+    def _shaping(self, percept: Percept) -> float:
+        """Figure 1's goal terms: 0.5 if a goal object is reachable, 0.5 / distance if one is visible, else 0."""
         goal = self.current_subgoal
         if goal is None:
             return 0.0
