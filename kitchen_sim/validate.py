@@ -129,7 +129,8 @@ class _Box(NamedTuple):
 
 
 def _m(value: float) -> str:
-    return f"{value:.3f}".rstrip("0").rstrip(".")
+    text = f"{value:.3f}".rstrip("0").rstrip(".")
+    return "0" if text == "-0" else text
 
 
 # -- entry points ------------------------------------------------------------------------------
@@ -191,14 +192,17 @@ def validate_spec(spec: SceneSpec, spec_bytes: bytes = b"", *, plan: bool = True
     name = spec.source or "<data>"
     problems: list[Problem] = []
     problems += _check_outline(spec)
+    problems += _check_task(spec)
+    if problems:
+        # Without a sound outline, "inside a wall" has no meaning, so nothing else is checked.
+        return Report(name, tuple(problems))
     refs = _check_references(spec)
     problems += refs
     boxes = _furniture_boxes(spec) if not refs else {}
     problems += _check_furniture(spec, boxes)
     problems += _check_objects_in_room(spec)
     problems += _check_start(spec)
-    problems += _check_task(spec)
-    if refs or any(p.field == "room.outline" for p in problems):
+    if refs:
         return Report(name, tuple(problems))
     optimal = None
     with tempfile.TemporaryDirectory(prefix="kitchen-sim-validate-") as tmp:
@@ -501,7 +505,8 @@ def _check_task(spec: SceneSpec) -> list[Problem]:
 def _physics_checks(spec: SceneSpec, scene: Path, earlier: Iterable[Problem]) -> list[Problem]:
     from kitchen_sim.world import PARK, KitchenWorld
 
-    reported = {p.field for p in earlier}
+    earlier_list = list(earlier)
+    reported = {p.field for p in earlier_list}
     world = KitchenWorld(scene)
     try:
         c = world.client
@@ -521,7 +526,7 @@ def _physics_checks(spec: SceneSpec, scene: Path, earlier: Iterable[Problem]) ->
         problems += _check_object_support(spec, c, label, object_uid, reported, PARK)
         problems += _check_start_collision(world, label)
         problems += _check_doors(spec, world, label)
-        problems += _check_floor_split(spec, world, problems)
+        problems += _check_floor_split(spec, world, [*earlier_list, *problems])
         return problems
     finally:
         world.close()
@@ -567,7 +572,7 @@ def _check_object_contacts(spec: SceneSpec, world: Any, label: Mapping[int, str]
                 continue
             if other in object_uid.values():
                 m = next(j for j, p in enumerate(spec.objects) if object_uid[p.id] == other)
-                if m < k:
+                if m > k:
                     continue
                 problems.append(Problem(field, f"{o.id!r} overlaps {spec.objects[m].id!r} (objects[{m}]) by "
                                                f"{_m(-depth)} m"))
@@ -598,8 +603,8 @@ def _check_object_support(spec: SceneSpec, c: int, label: Mapping[int, str], obj
         gap = lo[2] - hit[3][2]
         if gap > FLOAT_TOLERANCE:
             below = "the floor" if hit[3][2] <= TOLERANCE else label.get(hit[0], "something")
-            problems.append(Problem(field, f"{o.id!r} floats {_m(gap)} m above {below} (its base is at "
-                                           f"z = {_m(lo[2])} m, the surface at z = {_m(hit[3][2])} m)"))
+            problems.append(Problem(field, f"{o.id!r} floats {gap:.2f} m above {below} (its base is at "
+                                           f"z = {lo[2]:.2f} m, the surface at z = {hit[3][2]:.2f} m)"))
     return problems
 
 
@@ -645,6 +650,7 @@ def _check_doors(spec: SceneSpec, world: Any, label: Mapping[int, str]) -> list[
 
 
 def _check_floor_split(spec: SceneSpec, world: Any, earlier: list[Problem]) -> list[Problem]:
+    # A start outside the room would flood-fill the unbounded outside, so it is not attempted.
     if any(p.field == "robot.start" for p in earlier):
         return []
     outline = spec.room.outline
