@@ -372,8 +372,21 @@ _BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
 _ORDER = ("version", "name", "description", "room", "robot", "task", "furniture", "objects")
 
 
+def _string(text: str) -> str:
+    """A TOML basic string: backslash, quote and control characters escaped, the rest kept as is."""
+    out = []
+    for ch in text:
+        if ch in ('"', "\\"):
+            out.append("\\" + ch)
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 def _key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else json.dumps(key)
+    return key if _BARE_KEY.match(key) else _string(key)
 
 
 def _value(value: Any) -> str:
@@ -386,8 +399,7 @@ def _value(value: Any) -> str:
             raise ValueError(f"TOML specs hold finite numbers only, got {value!r}")
         return repr(value)
     if isinstance(value, str):
-        # JSON string escapes are a subset of TOML basic-string escapes.
-        return json.dumps(value, ensure_ascii=False)
+        return _string(value)
     if isinstance(value, list | tuple):
         return "[" + ", ".join(_value(v) for v in value) + "]"
     if isinstance(value, Mapping):
