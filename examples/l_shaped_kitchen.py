@@ -46,9 +46,9 @@ def l_shaped_kitchen(name: str = "l-shaped-lights-off") -> Kitchen:
         .counter(id="counter-2", center=(4.9, 0.3), size=(1.8, 0.6, 0.9), facing="north")
         .toaster(on="counter-2", id="toaster", center=(5.5, 0.3), facing="north")
         .garbage_can(id="garbage-can", center=(6.7, 2.7))
-        # The fridge stands out from the east wall of the upper leg, its door facing the lower leg,
+        # The fridge stands against the east wall of the upper leg, its door facing the lower leg,
         # and hides the stretch of wall behind it from anywhere south of it.
-        .fridge(id="fridge", center=(2.55, 3.75), size=(0.8, 0.7, 1.8), facing="south", hinge="right",
+        .fridge(id="fridge", center=(2.6, 3.75), size=(0.8, 0.7, 1.8), facing="south", hinge="left",
                 comment="The upper leg: the fridge at the inner corner, the switch on the wall behind it.")
         .light_switch(id="light-switch", wall=3, at=1.7, height=1.2)
         .table(id="table", center=(1.1, 5.0), size=(1.2, 0.8, 0.75))

@@ -639,7 +639,7 @@ def _check_doors(spec: SceneSpec, world: Any, label: Mapping[int, str]) -> list[
                     continue
                 points = pybullet.getClosestPoints(obj.uid, other, 0.0, linkIndexA=obj.door_joint, physicsClientId=c)
                 if any(p[8] < -SINK_TOLERANCE for p in points):
-                    blocked.add(label[other])
+                    blocked.add("a wall" if other == world.room else label[other])
         pybullet.resetJointState(obj.uid, obj.door_joint, start, physicsClientId=c)
         if blocked:
             other_side = "left" if f.hinge == "right" else "right"
