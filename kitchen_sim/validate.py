@@ -193,8 +193,8 @@ def validate_spec(spec: SceneSpec, spec_bytes: bytes = b"", *, plan: bool = True
     problems: list[Problem] = []
     problems += _check_outline(spec)
     problems += _check_task(spec)
-    if problems:
-        # Without a sound outline, "inside a wall" has no meaning, so nothing else is checked.
+    if any(p.field == "room.outline" for p in problems):
+        # Without a sound outline, "inside a wall" has no meaning, so no geometry is checked.
         return Report(name, tuple(problems))
     refs = _check_references(spec)
     problems += refs
