@@ -10,7 +10,7 @@ import os
 import time
 from pathlib import Path
 
-from agent.config import OBS_MODES, PROTOCOLS, START_MODES, TrainConfig
+from agent.config import OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
 from kitchen_sim.kitchens import KITCHEN_NAMES, is_spec_path, resolve_scene
 
 
@@ -29,9 +29,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"most episodes per kitchen, N (default {defaults.episodes})")
     p.add_argument("--seed", type=int, default=None, help="run seed (default 0)")
     p.add_argument("--obs-mode", choices=OBS_MODES, default=None,
-                   help="observation vector (default: paper; multitask always uses goal)")
+                   help="observation vector (default goal; --paper: paper; multitask always uses goal)")
     p.add_argument("--train-start", choices=START_MODES, default=None,
-                   help="where training episodes start (default fixed, as in the paper)")
+                   help="where training episodes start (default alternate random/fixed; --paper: fixed)")
+    p.add_argument("--paper", action="store_true",
+                   help="Algorithm 2 unchanged: Figure 1's reward, fixed starts, lr 1e-4, eps decay 1000, "
+                        "1-step targets, patience 3 (default: the tuned settings in docs/learner.md)")
     p.add_argument("--until-optimal", dest="until_optimal", action="store_true", default=None,
                    help="stop a kitchen once its greedy policy is optimal PATIENCE evaluations in a row (default)")
     p.add_argument("--no-until-optimal", dest="until_optimal", action="store_false",
@@ -82,9 +85,10 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         The config.
     """
     protocol = args.protocol or "per-kitchen"
-    obs_mode = args.obs_mode or ("goal" if protocol == "multitask" else "paper")
-    values = {"kitchens": parse_kitchens(args.kitchens), "protocol": protocol, "obs_mode": obs_mode,
-              "until_optimal": True if args.until_optimal is None else args.until_optimal}
+    values = {} if getattr(args, "paper", False) else dict(TUNED)
+    obs_mode = args.obs_mode or ("goal" if protocol == "multitask" else values.get("obs_mode", "paper"))
+    values.update({"kitchens": parse_kitchens(args.kitchens), "protocol": protocol, "obs_mode": obs_mode,
+                   "until_optimal": True if args.until_optimal is None else args.until_optimal})
     for name in ("episodes", "seed", "patience", "train_start"):
         if getattr(args, name) is not None:
             values[name] = getattr(args, name)
@@ -99,7 +103,7 @@ def train_command(args: argparse.Namespace) -> int:
     if args.resume is not None:
         given = [f"--{n.replace('_', '-')}" for n in ("kitchens", "protocol", "episodes", "seed", "obs_mode",
                                                        "train_start", "until_optimal", "patience", "out")
-                 if getattr(args, n) is not None]
+                 if getattr(args, n) is not None] + (["--paper"] if args.paper else [])
         if given:
             raise ValueError(f"--resume takes the run's settings from its config.json; drop {', '.join(given)}")
         run_dir = Path(args.resume)

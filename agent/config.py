@@ -15,7 +15,7 @@ from typing import Any
 
 PROTOCOLS = ("per-kitchen", "multitask")
 OBS_MODES = ("paper", "goal")
-START_MODES = ("fixed", "random")
+START_MODES = ("fixed", "random", "alternate")
 REWARD_MODES = ("paper", "potential")
 
 
@@ -68,6 +68,10 @@ class TrainConfig:
     learning_starts: int = 64
     """Env steps stored before the first gradient step (one batch, as in the paper's code)."""
 
+    n_step: int = 1
+    """Steps per stored transition: the target is the discounted sum of n rewards plus gamma^n times the
+    bootstrap from the n-th next state (fewer at an episode's end; termination still stops it)."""
+
     lr: float = 1e-4
     """Adam learning rate (amsgrad, as in the paper's code)."""
 
@@ -116,7 +120,7 @@ class TrainConfig:
         if len(set(self.kitchens)) != len(self.kitchens):
             raise ValueError(f"kitchens: duplicate entries in {list(self.kitchens)}")
         for name in ("episodes", "max_steps", "batch_size", "buffer_size", "patience", "eval_interval",
-                     "checkpoint_interval"):
+                     "checkpoint_interval", "n_step"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
         if self.learning_starts < self.batch_size:
@@ -160,6 +164,21 @@ class TrainConfig:
         """Return a short hash of the config, which checkpoints carry to detect a mismatched run."""
         text = json.dumps(self.to_json(), sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+TUNED: dict[str, Any] = {
+    "reward": "potential",
+    "obs_mode": "goal",
+    "train_start": "alternate",
+    "n_step": 3,
+    "lr": 1e-3,
+    "eps_decay": 10_000.0,
+    "patience": 1,
+}
+"""The command line's defaults where they deviate from Algorithm 2 (`TrainConfig`'s own defaults).
+
+Each deviation, its reason and the measurements behind it are in ``docs/learner.md``;
+``kitchen-sim train --paper`` trains with Algorithm 2 unchanged."""
 
 
 def epsilon(config: TrainConfig, t: int) -> float:

@@ -76,8 +76,9 @@ class DoubleDQN:
         with torch.no_grad():
             next_q_online = self.online(batch.next_obs)  # [B, A]
             next_q_target = self.target(batch.next_obs)  # [B, A]
+            discounts = torch.pow(self.config.gamma, batch.horizons) if self.config.n_step > 1 else self.config.gamma
             targets = double_dqn_target(batch.rewards, next_q_online, next_q_target, batch.terminated,
-                                        self.config.gamma)  # [B]
+                                        discounts)  # [B]
         q_values = self.online(batch.obs)  # [B, A]
         loss = td_loss(q_values, batch.actions, targets)
         self.optimizer.zero_grad(set_to_none=True)

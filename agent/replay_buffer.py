@@ -18,6 +18,8 @@ class Batch(NamedTuple):
         next_obs: ``[B, obs_dim]`` float32.
         terminated: ``[B]`` float32, 1 where the episode ended by completing the task (no bootstrap).
         truncated: ``[B]`` float32, 1 where the step limit cut the episode (it still bootstraps).
+        horizons: ``[B]`` float32, the env steps the transition spans (1, or up to n for n-step returns):
+            ``rewards`` is their discounted sum and ``next_obs`` the observation after the last of them.
     """
 
     obs: torch.Tensor
@@ -26,6 +28,7 @@ class Batch(NamedTuple):
     next_obs: torch.Tensor
     terminated: torch.Tensor
     truncated: torch.Tensor
+    horizons: torch.Tensor
 
 
 class ReplayBuffer:
@@ -39,7 +42,7 @@ class ReplayBuffer:
         obs_dim: Observation length.
     """
 
-    FIELDS = ("obs", "actions", "rewards", "next_obs", "terminated", "truncated")
+    FIELDS = ("obs", "actions", "rewards", "next_obs", "terminated", "truncated", "horizons")
 
     def __init__(self, capacity: int, obs_dim: int) -> None:
         self.capacity = capacity
@@ -50,6 +53,7 @@ class ReplayBuffer:
         self.rewards = np.zeros(capacity, dtype=np.float32)
         self.terminated = np.zeros(capacity, dtype=np.float32)
         self.truncated = np.zeros(capacity, dtype=np.float32)
+        self.horizons = np.ones(capacity, dtype=np.float32)
         self._views = {name: torch.from_numpy(getattr(self, name)) for name in self.FIELDS}
         self.pos = 0
         self.size = 0
@@ -58,7 +62,7 @@ class ReplayBuffer:
         return self.size
 
     def add(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, terminated: bool,
-            truncated: bool) -> None:
+            truncated: bool, horizon: int = 1) -> None:
         """Store one transition, overwriting the oldest when full.
 
         Args:
@@ -68,6 +72,7 @@ class ReplayBuffer:
             next_obs: The observation after the action.
             terminated: Whether the task was completed (the bootstrap stops).
             truncated: Whether the step limit ended the episode here.
+            horizon: Env steps this transition spans (n-step returns); ``reward`` is their discounted sum.
         """
         i = self.pos
         self.obs[i] = obs
@@ -76,6 +81,7 @@ class ReplayBuffer:
         self.rewards[i] = reward
         self.terminated[i] = terminated
         self.truncated[i] = truncated
+        self.horizons[i] = horizon
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 

@@ -11,7 +11,7 @@ def double_dqn_target(
     next_q_online: torch.Tensor,
     next_q_target: torch.Tensor,
     terminated: torch.Tensor,
-    gamma: float,
+    gamma: float | torch.Tensor,
 ) -> torch.Tensor:
     """Return ``r + gamma (1 - terminated) Q_target(s', argmax_a Q_online(s', a))``.
 
@@ -24,7 +24,8 @@ def double_dqn_target(
         next_q_online: ``[B, A]`` online Q-values of the next observations.
         next_q_target: ``[B, A]`` target-network Q-values of the next observations.
         terminated: ``[B]``, 1.0 where the episode ended by completing the task.
-        gamma: Discount factor.
+        gamma: Discount factor, or ``[B]`` per-transition discounts (``gamma ** n`` for an n-step
+            transition, whose ``rewards`` are already the discounted n-step sums).
 
     Returns:
         ``[B]`` targets, without gradient.

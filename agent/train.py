@@ -201,13 +201,31 @@ class Trainer:
         """Play and learn from one episode; return its metrics row (without the eval columns)."""
         config, learner, buffer, rng = self.config, self.learner, self.buffer, self.rng
         assert learner is not None and buffer is not None
-        obs, _ = env.reset(seed=int(rng.integers(2**31)), options={"start": config.train_start})
+        start = config.train_start
+        if start == "alternate":  # random starts for coverage, every other episode from the fixed start
+            start = "random" if self.kitchens[index].episodes % 2 == 0 else "fixed"
+        obs, _ = env.reset(seed=int(rng.integers(2**31)), options={"start": start})
         ret, fails, actions, terminated = 0.0, 0, 0, False
+        n, gamma = config.n_step, config.gamma
+        pending: list[tuple[np.ndarray, int, float]] = []  # the last n steps' (obs, action, reward)
         while actions < config.max_steps and not terminated:
             action = learner.act(obs, epsilon(config, self.t), rng)
             next_obs, reward, terminated, _, info = env.step(action)
             actions += 1
-            buffer.add(obs, action, reward, next_obs, terminated, actions == config.max_steps and not terminated)
+            truncated = actions == config.max_steps and not terminated
+            if n == 1:
+                buffer.add(obs, action, reward, next_obs, terminated, truncated)
+            else:
+                pending.append((obs, action, reward))
+                # Store the oldest pending step once it spans n steps, and all of them when the episode ends.
+                while pending and (len(pending) == n or terminated or truncated):
+                    ret_n = 0.0
+                    for _, _, r in reversed(pending):
+                        ret_n = r + gamma * ret_n
+                    first_obs, first_action, _ = pending.pop(0)
+                    buffer.add(first_obs, first_action, ret_n, next_obs, terminated, truncated, len(pending) + 1)
+                    if not (terminated or truncated):
+                        break
             self.t += 1
             if len(buffer) >= config.learning_starts:
                 learner.update(buffer.sample(config.batch_size, rng))
