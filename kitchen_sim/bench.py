@@ -39,7 +39,9 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
     ``uncached`` asks PyBullet on every step. ``cached_make`` and ``cached_unwrapped`` first warm
     the cache with one random run (a different seed), then time a fresh random run, so the figure
     is what a training run sees once it has explored: repeated visits are look-ups, new states
-    (objects dropped in new places, for example) still cost physics.
+    (objects dropped in new places, for example) still cost physics; ``first_visit_fraction`` says
+    how many of the timed steps were new. ``repeated_make`` times the same actions once more, when
+    every step is a repeated visit.
 
     Args:
         steps: Timed steps per kitchen and mode.
@@ -50,7 +52,9 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         ``{"steps_per_kitchen", "modes": {mode: {"steps_per_s", "per_kitchen"}}, "anchors"}``.
     """
     rng = np.random.default_rng(seed)
-    modes: dict[str, dict[str, Any]] = {m: {"per_kitchen": {}} for m in ("uncached", "cached_make", "cached_unwrapped")}
+    modes: dict[str, dict[str, Any]] = {
+        m: {"per_kitchen": {}} for m in ("uncached", "cached_make", "cached_unwrapped", "repeated_make")}
+    first_visits: dict[str, float] = {}
     for name in kitchens:
         actions = rng.integers(12, size=steps)
         warm = np.random.default_rng(seed + 1000).integers(12, size=steps)
@@ -59,7 +63,11 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         raw.close()
         made = gymnasium.make(BUNDLED[name].env_id)
         _run(made, warm, seed + 1000, False)
+        known = len(made.unwrapped._steps)
         modes["cached_make"]["per_kitchen"][name] = _run(made, actions, seed, False)
+        first_visits[name] = (len(made.unwrapped._steps) - known) / steps
+        # The same actions again: every transition is now a look-up, the cost of a repeated visit.
+        modes["repeated_make"]["per_kitchen"][name] = _run(made, actions, seed, False)
         made.close()
         plain = KitchenEnv(name)
         _run(plain, warm, seed + 1000, True)
@@ -69,4 +77,5 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         rates = list(fig["per_kitchen"].values())
         # The harmonic mean is the rate of running the kitchens one after another.
         fig["steps_per_s"] = len(rates) / sum(1.0 / r for r in rates)
-    return {"steps_per_kitchen": steps, "seed": seed, "modes": modes, "anchors": ANCHORS}
+    return {"steps_per_kitchen": steps, "seed": seed, "modes": modes, "first_visit_fraction": first_visits,
+            "anchors": ANCHORS}

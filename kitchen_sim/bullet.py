@@ -3,27 +3,57 @@
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import os
 import sys
 from collections.abc import Iterator
 
 
+_LIBC = ctypes.CDLL(None)
+
+
 @contextlib.contextmanager
-def _stdout_to_stderr() -> Iterator[None]:
-    """Send the C-level stdout to stderr, so `--json` output stays clean."""
+def quiet_stdout(target: str | None = None) -> Iterator[None]:
+    """Redirect the C-level stdout, where PyBullet prints, so that `--json` output stays clean.
+
+    Args:
+        target: A file to send it to; None sends it to stderr.
+    """
     sys.stdout.flush()
     saved = os.dup(1)
+    sink = os.open(target, os.O_WRONLY) if target else None
     try:
-        os.dup2(2, 1)
+        os.dup2(sink if sink is not None else 2, 1)
         yield
     finally:
         sys.stdout.flush()
+        # PyBullet prints through C stdio, which buffers; flush it while the redirect still holds.
+        _LIBC.fflush(None)
         os.dup2(saved, 1)
         os.close(saved)
+        if sink is not None:
+            os.close(sink)
 
 
-with _stdout_to_stderr():
-    import pybullet  # noqa: E402  (imported here so its build banner goes to stderr)
+@contextlib.contextmanager
+def _silenced() -> Iterator[None]:
+    """Silence both C-level streams: for the build banner PyBullet prints on import and connect."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    sink = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(sink, 2)
+        with quiet_stdout(os.devnull):
+            yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(sink)
+
+
+# The build banner says nothing a user needs; warnings from loading URDFs still go to stderr.
+with _silenced():
+    import pybullet  # noqa: E402
 
 
 def connect() -> int:
@@ -32,10 +62,10 @@ def connect() -> int:
     Returns:
         The client id, to pass as ``physicsClientId``.
     """
-    with _stdout_to_stderr():
+    with _silenced():
         client = pybullet.connect(pybullet.DIRECT)
     pybullet.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=client)
     return client
 
 
-__all__ = ["connect", "pybullet"]
+__all__ = ["connect", "pybullet", "quiet_stdout"]

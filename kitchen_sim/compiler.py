@@ -144,6 +144,13 @@ def _room_parts(spec: SceneSpec) -> tuple[list[Part], list[Part]]:
     return floor, walls
 
 
+def _top(support: BodyPlan, piece: FurnitureSpec) -> float:
+    """Height of the surface on top of a piece: its lid for openable kinds, whose surface_z is inside."""
+    if CATALOGUE[piece.kind].openable:
+        return support.position[2] + piece.size[2]
+    return support.surface_z or 0.0
+
+
 def _plan_bodies(spec: SceneSpec) -> list[BodyPlan]:
     furniture = {f.id: f for f in spec.furniture}
     plans: dict[str, BodyPlan] = {}
@@ -169,7 +176,7 @@ def _plan_bodies(spec: SceneSpec) -> list[BodyPlan]:
             support = place(base, spec.furniture.index(base))
             if support.surface_z is None:
                 raise SpecError(f"{f.on!r} has no surface", path=spec.source, field=f"furniture[{k}].on")
-            z = support.surface_z
+            z = _top(support, base)
         info = TYPE_INFO[entry.object_type] if entry.object_type else None
         states = dict(f.states)
         if entry.object_type == "LightSwitch":
@@ -213,11 +220,11 @@ def _plan_bodies(spec: SceneSpec) -> list[BodyPlan]:
             if obj.on is not None and not kind.receptacle:
                 raise SpecError(f"{receptacle!r} is a {furniture[receptacle].kind}, which nothing goes on",
                                 path=spec.source, field=f"{where}.on")
-            if obj.on is not None and kind.openable:
-                top = support.position[2] + furniture[receptacle].size[2]
-            else:
-                top = support.surface_z or 0.0
-            x, y, z = support.position[0] + obj.at[0], support.position[1] + obj.at[1], top
+            top = _top(support, furniture[receptacle]) if obj.on is not None else (support.surface_z or 0.0)
+            # A wall-mounted receptacle's origin is on the wall; its surface centre lies half its depth out.
+            dx, dy = _yaw_rotate(0.0, furniture[receptacle].size[1] / 2, support.yaw) if kind.placement == "wall" \
+                else (0.0, 0.0)
+            x, y, z = support.position[0] + dx + obj.at[0], support.position[1] + dy + obj.at[1], top
         shape = info.shape
         sx, sy, sz = info.size
         if shape == "sphere":

@@ -37,7 +37,8 @@ FORMAT_VERSION = 1
 MAX_STEPS = 100
 """Actions after which an episode is truncated, as for the registered Gymnasium ids."""
 
-ENV_KEYS = ("scene", "obs_mode", "interaction_target", "fov", "visibility_distance", "reach_distance")
+ENV_KEYS = ("scene", "obs_mode", "interaction_target", "fov", "visibility_distance", "reach_distance", "reward",
+            "gamma")
 """The env config recorded in the header: exactly the `KitchenEnv` arguments that change behaviour."""
 COMPARED_FIELDS = ("target", "failed", "fail_reason", "reward", "subgoal", "pose", "held", "visible", "reachable",
                    "terminated", "truncated", "obs_sha256")
@@ -474,6 +475,8 @@ _ENV_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "fov": (_is_number, "a number of degrees"),
     "visibility_distance": (_is_number, "a number of metres"),
     "reach_distance": (_is_number, "a number of metres"),
+    "reward": (lambda v: isinstance(v, str), "a reward mode name"),
+    "gamma": (_is_number, "a discount in (0, 1]"),
 }
 
 

@@ -20,7 +20,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from kitchen_sim.bullet import connect, pybullet
+from kitchen_sim.bullet import connect, pybullet, quiet_stdout
 from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION, OPEN_ANGLE, grid_point
 from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
@@ -42,8 +42,9 @@ PARK = (100.0, 100.0, 0.5)
 ROUND = 5
 """Decimals kept for settled object poses, so snapshots and signatures are exact."""
 
-#: Collision filter groups: rays see static structure and movable things, never the robot.
-GROUP_STATIC, GROUP_MOVABLE, GROUP_ROBOT = 1, 2, 4
+#: Collision filter groups: rays see static structure and movable things (small objects, doors), never
+#: the robot. Bullet's defaults (1 dynamic, 2 static) are overridden on every body.
+GROUP_STATIC, GROUP_MOVABLE, GROUP_ROBOT = 8, 16, 32
 RAY_MASK = GROUP_STATIC | GROUP_MOVABLE
 
 
@@ -162,6 +163,7 @@ class KitchenWorld:
         self.robot = self._load_urdf(robot_urdf, (0.0, 0.0, ROBOT_HOVER), 0.0)
         pybullet.setCollisionFilterGroupMask(self.robot, -1, GROUP_ROBOT, 0xFF, physicsClientId=c)
         self.room = self._load_urdf(self.scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0)
+        pybullet.setCollisionFilterGroupMask(self.room, -1, GROUP_STATIC, 0xFF, physicsClientId=c)
         self._uid_to_name[self.room] = "wall"
         self._movable: list[str] = []
         # Poses of movable bodies as the world last set them: the exact values snapshots carry, since
@@ -177,12 +179,16 @@ class KitchenWorld:
             except (KeyError, TypeError, ValueError) as exc:
                 raise SceneError(f"{where}: malformed body entry ({exc})") from None
             self._uid_to_name[uid] = ident
+            # Bullet files fixed bodies under its own static group (2) unless told otherwise; name the
+            # groups explicitly so rays can tell structure from movable things.
             if body["pickupable"]:
-                pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
-                self._body_poses[ident] = (tuple(round(v, ROUND) for v in pos), tuple(round(v, ROUND) for v in quat))
                 pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
                 pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, 0xFF, physicsClientId=c)
+                # Start from the rounded pose that snapshots carry, so a restored start is the same bits.
+                self._set_body_pose(ident, *pybullet.getBasePositionAndOrientation(uid, physicsClientId=c))
                 self._movable.append(ident)
+            else:
+                pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_STATIC, 0xFF, physicsClientId=c)
             if otype is None:
                 continue
             if otype not in TYPE_INFO:
@@ -211,8 +217,9 @@ class KitchenWorld:
             raise SceneError(f"{path}: URDF file not found")
         quat = pybullet.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
         try:
-            return pybullet.loadURDF(str(path), position, quat, useFixedBase=fixed,
-                                     physicsClientId=self._client)
+            with quiet_stdout():
+                return pybullet.loadURDF(str(path), position, quat, useFixedBase=fixed,
+                                         physicsClientId=self._client)
         except pybullet.error:
             raise SceneError(f"{path}: PyBullet cannot load this URDF (malformed XML or missing mesh)") from None
 
@@ -338,14 +345,20 @@ class KitchenWorld:
         Returns:
             The connected free cells (empty if the start itself is blocked).
         """
+        xs = [p[0] for p in self.manifest["outline"]]
+        ys = [p[1] for p in self.manifest["outline"]]
+        # Bounded by the outline's box, so a start outside the room cannot flood forever.
+        lo_i, hi_i = math.floor(min(xs) / 0.25), math.ceil(max(xs) / 0.25)
+        lo_j, hi_j = math.floor(min(ys) / 0.25), math.ceil(max(ys) / 0.25)
         start = self.start_pose.cell
-        seen = {start} if not blocked(start) else set()
+        inside = lo_i <= start[0] <= hi_i and lo_j <= start[1] <= hi_j
+        seen = {start} if inside and not blocked(start) else set()
         queue = deque(seen)
         while queue:
             i, j = queue.popleft()
             for di, dj in HEADING_VECTORS:
                 nxt = (i + di, j + dj)
-                if nxt not in seen and not blocked(nxt):
+                if lo_i <= nxt[0] <= hi_i and lo_j <= nxt[1] <= hi_j and nxt not in seen and not blocked(nxt):
                     seen.add(nxt)
                     queue.append(nxt)
         return frozenset(seen)
@@ -438,10 +451,10 @@ class KitchenWorld:
             obj.center = (lo_a + hi_a) / 2
         self._visible_ids = [oid for oid in self._order if oid != self.held]
         objs = [self.objects[oid] for oid in self._visible_ids]
-        self._points = np.vstack([o.samples for o in objs])
+        self._points = np.vstack([o.samples for o in objs]) if objs else np.zeros((0, 3))
         self._owners = np.repeat(np.arange(len(objs)), [len(o.samples) for o in objs])
         self._owner_uids = [o.uid for o in objs]
-        self._centers = np.array([o.center for o in objs])
+        self._centers = np.array([o.center for o in objs]).reshape(-1, 3)
         self._last_percept: tuple[Any, Any] = (None, None)
 
     # -- signatures ----------------------------------------------------------------------------
@@ -616,6 +629,8 @@ class KitchenWorld:
         for _ in range(SETTLE_STEPS):
             pybullet.stepSimulation(physicsClientId=c)
         pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
+        # Changing the mass re-adds the body to the world under Bullet's default filter group.
+        pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, 0xFF, physicsClientId=c)
         pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
         self._set_body_pose(name, pos, quat)
         pybullet.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=c)

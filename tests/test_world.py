@@ -108,6 +108,7 @@ def test_closed_fridge_hides_apple_and_open_fridge_shows_it(plans):
 def test_open_door_blocks_the_cell_it_swings_into(plans):
     env = _goto_plan_step("fridge-apple", plans, "OpenObject")
     world = env.world
+    closed = world.get_state()
     before = world.reachable_cells()
     assert world.set_door("fridge", True).ok
     after = world.reachable_cells()
@@ -120,7 +121,7 @@ def test_open_door_blocks_the_cell_it_swings_into(plans):
     assert pybullet.getClosestPoints(world.robot, fridge.uid, 0.0, linkIndexB=fridge.door_joint,
                                      physicsClientId=world.client)
     world.sync_robot()
-    assert world.set_door("fridge", False).ok
+    world.set_state(closed)
     assert not world.collides(cell)
     env.close()
 
