@@ -13,6 +13,7 @@ OUT = Path(__file__).resolve().parent / "images"
 
 
 def main() -> None:
+    """Draw every bundled kitchen with its optimal path."""
     for name in KITCHEN_NAMES:
         world = KitchenWorld(name)
         result = plan(name)

@@ -9,7 +9,14 @@ from __future__ import annotations
 import gymnasium
 
 from kitchen_sim.actions import Actions
-from kitchen_sim.errors import CheckpointError, EpisodeError, KitchenSimError, SceneError, SpecError, UnknownKitchenError
+from kitchen_sim.errors import (
+    CheckpointError,
+    EpisodeError,
+    KitchenSimError,
+    SceneError,
+    SpecError,
+    UnknownKitchenError,
+)
 from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
 
 __version__ = "0.1.0"

@@ -8,7 +8,6 @@ import os
 import sys
 from collections.abc import Iterator
 
-
 _LIBC = ctypes.CDLL(None)
 
 

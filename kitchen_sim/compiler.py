@@ -279,7 +279,8 @@ def _link(name: str, parts: list[Part], mesh_file: str, rgba: tuple[float, ...],
     lines.append(f'    <visual><geometry><mesh filename="{mesh_file}"/></geometry>'
                  f'<material name="{name}-colour"><color rgba="{_v(rgba)}"/></material></visual>')
     for part in parts:
-        lines.append(f'    <collision><origin xyz="{_v(part.center)}"/><geometry>{_geometry(part)}</geometry></collision>')
+        lines.append(f'    <collision><origin xyz="{_v(part.center)}"/>'
+                     f'<geometry>{_geometry(part)}</geometry></collision>')
     lines.append("  </link>")
     return "\n".join(lines)
 

@@ -212,7 +212,8 @@ class KitchenEnv(gymnasium.Env):
             ValueError: If the snapshot is from another version or kitchen.
         """
         if not isinstance(state, dict) or state.get("version") != STATE_VERSION:
-            raise ValueError(f"unsupported env snapshot version: {state.get('version') if isinstance(state, dict) else state!r}")
+            found = state.get("version") if isinstance(state, dict) else state
+            raise ValueError(f"unsupported env snapshot version: {found!r}")
         subgoal = state.get("subgoal")
         if not isinstance(subgoal, int) or not 0 <= subgoal <= len(self.task):
             raise ValueError(f"snapshot sub-goal {subgoal!r} does not fit a task of {len(self.task)} sub-goals")

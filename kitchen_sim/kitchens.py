@@ -105,7 +105,8 @@ def resolve_scene(kitchen: str | os.PathLike[str]) -> Path:
     if path.is_dir() and (path / "scene.json").is_file():
         return path
     raise UnknownKitchenError(
-        f"unknown kitchen {text!r}: expected one of {', '.join(KITCHEN_NAMES)}, a .toml/.json spec, or a scene directory"
+        f"unknown kitchen {text!r}: expected one of {', '.join(KITCHEN_NAMES)}, "
+        "a .toml/.json spec, or a scene directory"
     )
 
 

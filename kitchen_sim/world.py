@@ -723,7 +723,8 @@ class KitchenWorld:
             "held": self.held,
             "joints": dict(sorted(self._joints.items())),
             "bodies": bodies,
-            "states": {k: {p: o.states[p] for p in sorted(DYNAMIC_PROPERTIES)} for k, o in sorted(self.objects.items())},
+            "states": {k: {p: o.states[p] for p in sorted(DYNAMIC_PROPERTIES)}
+                       for k, o in sorted(self.objects.items())},
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
@@ -783,7 +784,8 @@ def _read_manifest(scene_dir: Path) -> dict[str, Any]:
     except json.JSONDecodeError as exc:
         raise SceneError(f"{path}: not valid JSON ({exc})") from None
     if not isinstance(data, dict) or data.get("format") != MANIFEST_VERSION:
-        raise SceneError(f"{path}: unsupported manifest format {data.get('format') if isinstance(data, dict) else data!r}")
+        found = data.get("format") if isinstance(data, dict) else data
+        raise SceneError(f"{path}: unsupported manifest format {found!r}")
     for key in ("name", "robot", "task", "bodies", "outline"):
         if key not in data:
             raise SceneError(f"{path}: missing field {key!r}")
