@@ -141,6 +141,7 @@ class KitchenWorld:
         self._interned: dict[tuple[Any, ...], int] = {}
         self.objects: dict[str, WorldObject] = {}
         self.held: str | None = None
+        self._sampled = False
         self._uid_to_object: dict[int, str] = {}
         self._uid_to_name: dict[int, str] = {}
         self._load()
@@ -160,9 +161,9 @@ class KitchenWorld:
     def _load(self) -> None:
         c = self._client
         robot_urdf = assets_dir() / "robot" / "robot.urdf"
-        self.robot = self._load_urdf(robot_urdf, (0.0, 0.0, ROBOT_HOVER), 0.0)
+        self.robot = self._load_urdf(robot_urdf, (0.0, 0.0, ROBOT_HOVER), 0.0, maximal=True)
         pybullet.setCollisionFilterGroupMask(self.robot, -1, GROUP_ROBOT, 0xFF, physicsClientId=c)
-        self.room = self._load_urdf(self.scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0)
+        self.room = self._load_urdf(self.scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0, maximal=True)
         pybullet.setCollisionFilterGroupMask(self.room, -1, GROUP_STATIC, 0xFF, physicsClientId=c)
         self._uid_to_name[self.room] = "wall"
         self._movable: list[str] = []
@@ -174,8 +175,9 @@ class KitchenWorld:
             where = f"{self.scene_dir / MANIFEST}: bodies[{k}]"
             try:
                 ident, kind, otype = body["id"], body["kind"], body["type"]
+                # Bodies without a joint load as plain rigid bodies: a multibody costs the solver even when fixed.
                 uid = self._load_urdf(self.scene_dir / body["urdf"], tuple(body["position"]), float(body["yaw"]),
-                                      fixed=not body["pickupable"])
+                                      fixed=not body["pickupable"], maximal=not body["openable"])
             except (KeyError, TypeError, ValueError) as exc:
                 raise SceneError(f"{where}: malformed body entry ({exc})") from None
             self._uid_to_name[uid] = ident
@@ -211,15 +213,19 @@ class KitchenWorld:
         self._order = tuple(sorted(self.objects))
         self._openable = tuple(k for k in self._order if self.objects[k].openable)
         self._ordered = tuple(self.objects[k] for k in self._order)
+        self._by_type: dict[str, tuple[str, ...]] = {}
+        for k in self._order:
+            self._by_type[self.objects[k].type] = (*self._by_type.get(self.objects[k].type, ()), k)
 
-    def _load_urdf(self, path: Path, position: tuple[float, ...], yaw_deg: float, fixed: bool = True) -> int:
+    def _load_urdf(self, path: Path, position: tuple[float, ...], yaw_deg: float, fixed: bool = True,
+                   maximal: bool = False) -> int:
         if not path.is_file():
             raise SceneError(f"{path}: URDF file not found")
         quat = pybullet.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
         try:
             with quiet_stdout():
                 return pybullet.loadURDF(str(path), position, quat, useFixedBase=fixed,
-                                         physicsClientId=self._client)
+                                         useMaximalCoordinates=maximal, physicsClientId=self._client)
         except pybullet.error:
             raise SceneError(f"{path}: PyBullet cannot load this URDF (malformed XML or missing mesh)") from None
 
@@ -278,6 +284,7 @@ class KitchenWorld:
         self._percept_cache.clear()
         self._reach_cache.clear()
         self._derived.clear()
+        self._sampled = False
         self._records.clear()
         self._changed()
 
@@ -412,7 +419,9 @@ class KitchenWorld:
             self._cast(eye, index[first], dist, best)
             rest = np.ones(len(index), dtype=bool)
             rest[first] = False
-            rest &= ~np.isin(owners, list(best))
+            resolved = np.zeros(len(self._owner_uids), dtype=bool)
+            resolved[list(best)] = True
+            rest &= ~resolved[owners]
             if rest.any():
                 self._cast(eye, index[rest], dist, best)
         sightings = []
@@ -444,7 +453,8 @@ class KitchenWorld:
 
     def _refresh_samples(self) -> None:
         c = self._client
-        for obj in self.objects.values():
+        # Only movable bodies change place; the rest keep the samples taken at load.
+        for obj in self.objects.values() if not self._sampled else (self.objects[k] for k in self._movable):
             lo, hi = pybullet.getAABB(obj.uid, -1, physicsClientId=c)
             lo_a, hi_a = np.array(lo), np.array(hi)
             obj.samples = sample_points(lo_a, hi_a)
@@ -456,6 +466,7 @@ class KitchenWorld:
         self._owner_uids = [o.uid for o in objs]
         self._centers = np.array([o.center for o in objs]).reshape(-1, 3)
         self._last_percept: tuple[Any, Any] = (None, None)
+        self._sampled = True
 
     # -- signatures ----------------------------------------------------------------------------
 
@@ -772,7 +783,7 @@ class KitchenWorld:
         Returns:
             Sorted ids.
         """
-        return tuple(k for k in self._order if self.objects[k].type == object_type)
+        return self._by_type.get(object_type, ())
 
 
 def _read_manifest(scene_dir: Path) -> dict[str, Any]:
