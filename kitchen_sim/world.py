@@ -656,13 +656,10 @@ class KitchenWorld:
         Returns:
             The outcome; on failure the door stays where it was.
         """
+        refusal = self._refusal(object_id, "openable", "isOpen", open_, ("closed", "open"))
+        if refusal is not None:
+            return refusal
         obj = self.objects[object_id]
-        if not obj.openable:
-            return Outcome(False, f"{object_id} is not openable", object_id)
-        if obj.states["isOpen"] == open_:
-            return Outcome(False, f"{object_id} is already {'open' if open_ else 'closed'}", object_id)
-        if object_id not in self.percept().reachable:
-            return Outcome(False, f"{object_id} is not reachable", object_id)
         c = self._client
         start, end = (0.0, OPEN_ANGLE) if open_ else (OPEN_ANGLE, 0.0)
         self._place_robot(self.pose.cell, self.pose.heading)
@@ -679,6 +676,18 @@ class KitchenWorld:
         self._changed()
         return Outcome(True, target=object_id)
 
+    def _refusal(self, object_id: str, capability: str, prop: str, wanted: bool,
+                 words: tuple[str, str]) -> Outcome | None:
+        """Why an open/close or toggle cannot start: wrong kind, already in that state, or out of reach."""
+        obj = self.objects[object_id]
+        if not getattr(obj, capability):
+            return Outcome(False, f"{object_id} is not {capability}", object_id)
+        if obj.states[prop] == wanted:
+            return Outcome(False, f"{object_id} is already {words[wanted]}", object_id)
+        if object_id not in self.percept().reachable:
+            return Outcome(False, f"{object_id} is not reachable", object_id)
+        return None
+
     def toggle(self, object_id: str, on: bool) -> Outcome:
         """Switch a toggleable object on or off.
 
@@ -689,14 +698,10 @@ class KitchenWorld:
         Returns:
             The outcome; it fails when the object is already in that state.
         """
-        obj = self.objects[object_id]
-        if not obj.toggleable:
-            return Outcome(False, f"{object_id} is not toggleable", object_id)
-        if obj.states["isToggled"] == on:
-            return Outcome(False, f"{object_id} is already {'on' if on else 'off'}", object_id)
-        if object_id not in self.percept().reachable:
-            return Outcome(False, f"{object_id} is not reachable", object_id)
-        obj.states["isToggled"] = on
+        refusal = self._refusal(object_id, "toggleable", "isToggled", on, ("off", "on"))
+        if refusal is not None:
+            return refusal
+        self.objects[object_id].states["isToggled"] = on
         self._update_switches()
         return Outcome(True, target=object_id)
 
