@@ -59,3 +59,19 @@ def test_learner_commands_do_not_import_torch_at_startup():
     code = "import sys, kitchen_sim.cli as c; c.build_parser(); print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60).stdout
     assert out.strip() == "False"
+
+
+def test_cli_defaults_are_the_tuned_settings_and_paper_flag_restores_algorithm_2():
+    import argparse
+
+    from agent.cli import config_from_args, register
+    from agent.config import TUNED, TrainConfig
+
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers())
+    tuned = config_from_args(parser.parse_args(["train"]))
+    assert all(getattr(tuned, k) == v for k, v in TUNED.items()) and tuned.until_optimal
+    paper = config_from_args(parser.parse_args(["train", "--paper", "--obs-mode", "paper"]))
+    base = TrainConfig()
+    assert all(getattr(paper, k) == getattr(base, k) for k in TUNED)
+    assert config_from_args(parser.parse_args(["train", "--obs-mode", "paper"])).obs_mode == "paper"

@@ -86,3 +86,30 @@ def test_checkpoint_round_trip_keeps_nesting_and_loads_weights_only(tmp_path):
     assert other.optimizer.state_dict()["state"][0]["step"] == learner.optimizer.state_dict()["state"][0]["step"]
     with pytest.raises(CheckpointError, match="expected 'policy'"):
         load_checkpoint(path, kind="policy")
+
+
+def test_n_step_transitions_sum_discounted_rewards_and_keep_their_horizon(tmp_path):
+    from agent.train import KitchenProgress
+    from kitchen_sim.env import KitchenEnv
+
+    # No learning (so both runs take the same actions): the buffer never reaches learning_starts.
+    config = replace(TINY, n_step=3, reward="potential", obs_mode="goal", train_start="alternate",
+                     learning_starts=10**6)
+    one = replace(config, n_step=1)
+    stored = {}
+    for name, cfg in (("n3", config), ("n1", one)):
+        trainer = Trainer(cfg, tmp_path / name)
+        env = KitchenEnv("grab-apple", obs_mode=cfg.obs_mode, reward=cfg.reward, gamma=cfg.gamma)
+        trainer.kitchens = [KitchenProgress("grab-apple", optimal_actions=3)]
+        trainer._fresh_phase(int(env.action_space.n))
+        trainer._episode(0, env)
+        env.close()
+        size = len(trainer.buffer)
+        stored[name] = {f: getattr(trainer.buffer, f)[:size].copy() for f in ("rewards", "horizons", "obs")}
+    n1, n3 = stored["n1"], stored["n3"]
+    assert len(n3["rewards"]) == len(n1["rewards"]) == TINY.max_steps  # one transition per step, flushed at the end
+    assert (n3["obs"] == n1["obs"]).all()
+    r, g = n1["rewards"].astype("float64"), config.gamma
+    for i, h in enumerate(n3["horizons"].astype(int)):
+        assert h == min(3, len(r) - i)
+        assert n3["rewards"][i] == pytest.approx(sum(g**k * r[i + k] for k in range(h)), abs=1e-5)
