@@ -445,7 +445,7 @@ _PERCEPT_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "obs_sha256": (lambda v: isinstance(v, str) and len(v) == 64, "a 64-digit hex digest"),
 }
 _STEP_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
-    "action": (lambda v: v in _NAMES, "an action name"),
+    "action": (lambda v: isinstance(v, str) and v in _NAMES, "an action name"),
     "target": (_is_str_or_none, "an object id or null"),
     "failed": (lambda v: isinstance(v, bool), "true or false"),
     "fail_reason": (_is_str_or_none, "a string or null"),
@@ -459,9 +459,9 @@ _HEADER_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "scene_sha256": (lambda v: isinstance(v, str) and len(v) == 64, "a 64-digit hex digest"),
     "env": (lambda v: isinstance(v, dict) and set(v) == set(ENV_KEYS), f"an object with keys {', '.join(ENV_KEYS)}"),
     "seed": (lambda v: v is None or (_is_int(v) and v >= 0), "a non-negative integer or null"),
-    "start": (lambda v: v in ("fixed", "random"), "'fixed' or 'random'"),
+    "start": (lambda v: isinstance(v, str) and v in ("fixed", "random"), "'fixed' or 'random'"),
     "max_steps": (lambda v: _is_int(v) and v > 0, "a positive integer"),
-    "source": (lambda v: isinstance(v, dict) and v.get("kind") in SOURCE_KINDS,
+    "source": (lambda v: isinstance(v, dict) and isinstance(v.get("kind"), str) and v["kind"] in SOURCE_KINDS,
                f"an object whose kind is one of {', '.join(SOURCE_KINDS)}"),
     "start_state": (lambda v: isinstance(v, dict), "an object"),
     "steps": (lambda v: isinstance(v, list), "a list of steps"),

@@ -46,6 +46,13 @@ ROUND = 5
 #: the robot. Bullet's defaults (1 dynamic, 2 static) are overridden on every body.
 GROUP_STATIC, GROUP_MOVABLE, GROUP_ROBOT = 8, 16, 32
 RAY_MASK = GROUP_STATIC | GROUP_MOVABLE
+#: Dynamics pairs: a body at rest pairs only with movable things, so that while a dropped object
+#: settles the solver sees its contacts and not every resting pair of the kitchen (the room alone
+#: would cost more than half of each step). Queries (closest points, rays) ignore these masks.
+#: Bit 1 is the group PyBullet gives a ray, which a body's mask must admit for rays to hit it.
+RAY_GROUP = 1
+MASK_RESTING = GROUP_MOVABLE | RAY_GROUP
+MASK_FALLING = GROUP_STATIC | GROUP_MOVABLE | GROUP_ROBOT | RAY_GROUP
 
 
 class Pose(NamedTuple):
@@ -162,9 +169,9 @@ class KitchenWorld:
         c = self._client
         robot_urdf = assets_dir() / "robot" / "robot.urdf"
         self.robot = self._load_urdf(robot_urdf, (0.0, 0.0, ROBOT_HOVER), 0.0, maximal=True)
-        pybullet.setCollisionFilterGroupMask(self.robot, -1, GROUP_ROBOT, 0xFF, physicsClientId=c)
+        pybullet.setCollisionFilterGroupMask(self.robot, -1, GROUP_ROBOT, MASK_RESTING, physicsClientId=c)
         self.room = self._load_urdf(self.scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0, maximal=True)
-        pybullet.setCollisionFilterGroupMask(self.room, -1, GROUP_STATIC, 0xFF, physicsClientId=c)
+        pybullet.setCollisionFilterGroupMask(self.room, -1, GROUP_STATIC, MASK_RESTING, physicsClientId=c)
         self._uid_to_name[self.room] = "wall"
         self._movable: list[str] = []
         # Poses of movable bodies as the world last set them: the exact values snapshots carry, since
@@ -185,12 +192,12 @@ class KitchenWorld:
             # groups explicitly so rays can tell structure from movable things.
             if body["pickupable"]:
                 pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
-                pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, 0xFF, physicsClientId=c)
+                pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, MASK_RESTING, physicsClientId=c)
                 # Start from the rounded pose that snapshots carry, so a restored start is the same bits.
                 self._set_body_pose(ident, *pybullet.getBasePositionAndOrientation(uid, physicsClientId=c))
                 self._movable.append(ident)
             else:
-                pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_STATIC, 0xFF, physicsClientId=c)
+                pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_STATIC, MASK_RESTING, physicsClientId=c)
             if otype is None:
                 continue
             if otype not in TYPE_INFO:
@@ -205,7 +212,7 @@ class KitchenWorld:
                               bool(body["toggleable"]), states)
             if obj.openable:
                 obj.door_joint = 0
-                pybullet.setCollisionFilterGroupMask(uid, 0, GROUP_MOVABLE, 0xFF, physicsClientId=c)
+                pybullet.setCollisionFilterGroupMask(uid, 0, GROUP_MOVABLE, MASK_RESTING, physicsClientId=c)
                 self._set_joint(ident, OPEN_ANGLE if states["isOpen"] else 0.0, obj)
             self.objects[ident] = obj
             self._uid_to_object[uid] = ident
@@ -636,12 +643,13 @@ class KitchenWorld:
         pybullet.setTimeStep(SETTLE_DT, physicsClientId=c)
         pybullet.changeDynamics(uid, -1, mass=0.2, rollingFriction=0.01, spinningFriction=0.01,
                                 linearDamping=0.5, angularDamping=0.5, physicsClientId=c)
+        pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, MASK_FALLING, physicsClientId=c)
         pybullet.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
         for _ in range(SETTLE_STEPS):
             pybullet.stepSimulation(physicsClientId=c)
         pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
         # Changing the mass re-adds the body to the world under Bullet's default filter group.
-        pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, 0xFF, physicsClientId=c)
+        pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, MASK_RESTING, physicsClientId=c)
         pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
         self._set_body_pose(name, pos, quat)
         pybullet.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
