@@ -48,6 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=train_command)
     p = sub.add_parser("evaluate", help="run each kitchen's saved policy greedily against the optimal plan")
     p.add_argument("run_dir", help="a run directory written by 'kitchen-sim train'")
+    p.add_argument("--no-episodes", action="store_true",
+                   help="skip recording each kitchen's test episode, GIF and map into RUN_DIR/episodes/")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.set_defaults(func=evaluate_command)
 
@@ -130,7 +132,7 @@ def evaluate_command(args: argparse.Namespace) -> int:
     from agent.evaluate import evaluate_run
     from kitchen_sim.cli import emit
 
-    doc = evaluate_run(args.run_dir)
+    doc = evaluate_run(args.run_dir, episodes=not args.no_episodes)
     emit(args, doc, "\n".join(_row_text(r) for r in doc["kitchens"]))
     return 0
 

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from agent.policy import load_policy
-from agent.rundir import kitchen_names, read_config
+from agent.rundir import kitchen_names, policy_path, read_config
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.planner import plan
 
@@ -58,27 +59,44 @@ def is_optimal(rollout: Rollout, optimal_actions: int) -> bool:
     return rollout.success and rollout.actions == optimal_actions and rollout.fails == 0
 
 
-def evaluate_run(run_dir: str | os.PathLike[str]) -> dict[str, Any]:
+def evaluate_run(run_dir: str | os.PathLike[str], *, episodes: bool = True) -> dict[str, Any]:
     """Evaluate every kitchen of a run with its saved greedy policy.
 
     Args:
         run_dir: The run directory.
+        episodes: Also record each kitchen's test episode, with its GIF and map, into
+            ``run_dir/episodes/`` (replayable with ``kitchen-sim replay``).
 
     Returns:
-        ``{"kitchens": [{"name", "success", "actions", "fails", "optimal_actions"}]}``.
+        ``{"kitchens": [{"name", "success", "actions", "fails", "optimal_actions"}]}``, plus each
+        kitchen's ``episode`` file when ``episodes`` is set.
 
     Raises:
         CheckpointError: If a policy checkpoint is missing, corrupt or mismatched.
     """
+    from kitchen_sim.recording import policy_source, record_episode
+
     config = read_config(run_dir)
     rows = []
     for scene, name in zip(config.kitchens, kitchen_names(config), strict=True):
         policy = load_policy(run_dir, name)
+        optimal = plan(scene)
         env = KitchenEnv(scene, obs_mode=config.obs_mode, reward=config.reward, gamma=config.gamma)
         try:
-            result = greedy_rollout(env, policy, config.max_steps)
+            if episodes:
+                recorded = record_episode(
+                    env, policy, Path(run_dir) / "episodes", stem=name,
+                    source=policy_source(policy_path(run_dir, config, name), run_dir),
+                    max_steps=config.max_steps, optimal=optimal.poses, overwrite=True)
+                summary = recorded["summary"]
+                result = Rollout(summary["success"], summary["actions"], summary["fails"], summary["return"])
+            else:
+                result = greedy_rollout(env, policy, config.max_steps)
         finally:
             env.close()
-        rows.append({"name": name, "success": result.success, "actions": result.actions, "fails": result.fails,
-                     "optimal_actions": plan(scene).length})
+        row = {"name": name, "success": result.success, "actions": result.actions, "fails": result.fails,
+               "optimal_actions": optimal.length}
+        if episodes:
+            row["episode"] = str(recorded["episode"])
+        rows.append(row)
     return {"kitchens": rows}
