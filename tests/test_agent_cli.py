@@ -27,8 +27,13 @@ def test_train_then_evaluate_through_the_cli(tmp_path):
     evaluated = _run("evaluate", str(run), "--json")
     assert evaluated.returncode == 0, evaluated.stderr
     rows = json.loads(evaluated.stdout)["kitchens"]
-    assert [set(r) for r in rows] == [{"name", "success", "actions", "fails", "optimal_actions"}]
+    assert [set(r) for r in rows] == [{"name", "success", "actions", "fails", "optimal_actions", "episode"}]
     assert rows[0]["name"] == "grab-apple" and rows[0]["optimal_actions"] == doc["kitchens"][0]["optimal_actions"]
+    # The test episode is recorded with its GIF and map, and replays identically.
+    for suffix in (".json", ".gif", ".png"):
+        assert (run / "episodes" / f"grab-apple{suffix}").is_file(), suffix
+    replayed = _run("replay", rows[0]["episode"], "--json")
+    assert replayed.returncode == 0 and json.loads(replayed.stdout)["identical"] is True
     again = _run("train", "--kitchens", "grab-apple", "--episodes", "3", "--out", str(run))
     assert again.returncode == 2 and "--resume" in again.stderr
 
