@@ -12,7 +12,67 @@ import torch
 from agent.config import TrainConfig
 from agent.qnetwork import QNetwork
 from agent.replay_buffer import Batch
-from agent.targets import double_dqn_target, td_loss
+from agent.targets import double_dqn_target
+
+
+def mlp(params: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
+    """Return the `QNetwork` forward pass from its parameter list ``[W1, b1, W2, b2, ...]``.
+
+    Args:
+        params: The parameters, as ``nn.Linear`` stores them.
+        x: ``[B, D]`` observations.
+
+    Returns:
+        ``[B, A]`` Q-values.
+    """
+    last = len(params) - 2
+    for k in range(0, len(params), 2):
+        x = torch.addmm(params[k + 1], x, params[k].t())
+        if k < last:
+            x = torch.relu(x)
+    return x
+
+
+def mse_gradients(params: list[torch.Tensor], obs: torch.Tensor, actions: torch.Tensor,
+                  targets: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Return the TD loss of `td_loss` and its gradients for a ReLU MLP, by hand-written backprop.
+
+    For a network this small the autograd engine's bookkeeping costs more than the arithmetic, so
+    the forward pass keeps its activations and the backward pass is written out; a test checks it
+    against autograd.
+
+    Args:
+        params: ``[W1, b1, W2, b2, ...]`` of the `QNetwork`, as ``nn.Linear`` stores them.
+        obs: ``[B, D]`` observations.
+        actions: ``[B]`` int64 actions taken.
+        targets: ``[B]`` targets.
+
+    Returns:
+        The scalar loss and one gradient per parameter, in ``params`` order.
+    """
+    weights, biases = params[0::2], params[1::2]
+    inputs, pre = [obs], []
+    x = obs
+    for k, (w, b) in enumerate(zip(weights, biases, strict=True)):
+        z = torch.addmm(b, x, w.t())  # [B, out]
+        if k < len(weights) - 1:
+            pre.append(z)
+            x = torch.relu(z)
+            inputs.append(x)
+        else:
+            x = z
+    index = actions.unsqueeze(1)  # [B, 1]
+    error = x.gather(1, index).squeeze(1) - targets  # [B]
+    loss = error.square().mean()
+    delta = torch.zeros_like(x).scatter_(1, index, (2.0 / len(error)) * error.unsqueeze(1))  # [B, A]
+    grads: list[torch.Tensor] = []
+    for k in range(len(weights) - 1, -1, -1):
+        grads.append(delta.sum(0))  # bias
+        grads.append(delta.t() @ inputs[k])  # weight [out, in]
+        if k:
+            delta = (delta @ weights[k]) * (pre[k - 1] > 0)
+    grads.reverse()
+    return loss, grads
 
 
 class DoubleDQN:
@@ -36,6 +96,7 @@ class DoubleDQN:
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, amsgrad=True, fused=True)
         self._online_params = list(self.online.parameters())
         self._target_params = list(self.target.parameters())
+        self._adam: tuple[list[torch.Tensor], ...] | None = None
 
     @torch.inference_mode()
     def greedy(self, obs: np.ndarray) -> int:
@@ -47,7 +108,7 @@ class DoubleDQN:
         Returns:
             The action index (ties go to the lowest index).
         """
-        return int(self.online(torch.from_numpy(obs)).argmax())
+        return int(mlp(self._online_params, torch.from_numpy(obs).unsqueeze(0)).argmax())
 
     def act(self, obs: np.ndarray, eps: float, rng: np.random.Generator) -> int:
         """Return an epsilon-greedy action.
@@ -74,20 +135,41 @@ class DoubleDQN:
             The loss (a 0-d tensor; reading it forces no synchronisation until asked).
         """
         with torch.no_grad():
-            next_q_online = self.online(batch.next_obs)  # [B, A]
-            next_q_target = self.target(batch.next_obs)  # [B, A]
+            # Plain calls to the layers, not through nn.Module.__call__, whose hooks cost more than the math.
+            next_q_online = mlp(self._online_params, batch.next_obs)  # [B, A]
+            next_q_target = mlp(self._target_params, batch.next_obs)  # [B, A]
             discounts = torch.pow(self.config.gamma, batch.horizons) if self.config.n_step > 1 else self.config.gamma
             targets = double_dqn_target(batch.rewards, next_q_online, next_q_target, batch.terminated,
                                         discounts)  # [B]
-        q_values = self.online(batch.obs)  # [B, A]
-        loss = td_loss(q_values, batch.actions, targets)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.optimizer.step()
+            loss, grads = mse_gradients(self._online_params, batch.obs, batch.actions, targets)
+            self._adam_step(grads)
         with torch.no_grad():
             # target <- target + tau (online - target), all parameters in one foreach kernel.
             torch._foreach_lerp_(self._target_params, self._online_params, self.config.tau)
-        return loss.detach()
+        return loss
+
+    def _adam_step(self, grads: list[torch.Tensor]) -> None:
+        """Apply Adam (amsgrad) with the optimiser's own state, calling its fused kernel directly.
+
+        The first step goes through ``optimizer.step()``, which creates the state; later steps skip
+        the wrapper (hooks, profiling, grouping), which costs several times the kernel. A test checks
+        that the parameters match ``optimizer.step()`` exactly.
+        """
+        if self._adam is None:
+            for param, grad in zip(self._online_params, grads, strict=True):
+                param.grad = grad
+            self.optimizer.step()
+            group = self.optimizer.param_groups[0]
+            states = [self.optimizer.state[p] for p in self._online_params]
+            self._adam = ([st["exp_avg"] for st in states], [st["exp_avg_sq"] for st in states],
+                          [st["max_exp_avg_sq"] for st in states], [st["step"] for st in states], group)
+            return
+        exp_avgs, exp_avg_sqs, max_sqs, steps, group = self._adam
+        beta1, beta2 = group["betas"]
+        torch._foreach_add_(steps, 1)
+        torch._fused_adam_(self._online_params, grads, exp_avgs, exp_avg_sqs, max_sqs, steps, amsgrad=True,
+                           lr=group["lr"], beta1=beta1, beta2=beta2, weight_decay=group["weight_decay"],
+                           eps=group["eps"], maximize=False)
 
     def state_dict(self) -> dict[str, object]:
         """Return the networks' and the optimiser's state."""
@@ -103,3 +185,4 @@ class DoubleDQN:
         self.online.load_state_dict(state["online"])  # type: ignore[arg-type]
         self.target.load_state_dict(state["target"])  # type: ignore[arg-type]
         self.optimizer.load_state_dict(state["optimizer"])  # type: ignore[arg-type]
+        self._adam = None
