@@ -33,46 +33,78 @@ def mlp(params: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
     return x
 
 
-def mse_gradients(params: list[torch.Tensor], obs: torch.Tensor, actions: torch.Tensor,
-                  targets: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
-    """Return the TD loss of `td_loss` and its gradients for a ReLU MLP, by hand-written backprop.
-
-    For a network this small the autograd engine's bookkeeping costs more than the arithmetic, so
-    the forward pass keeps its activations and the backward pass is written out; a test checks it
-    against autograd.
+def forward_cache(params: list[torch.Tensor], x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor],
+                                                                         list[torch.Tensor]]:
+    """Run the MLP forward and keep what backprop needs: each layer's input and pre-activation.
 
     Args:
-        params: ``[W1, b1, W2, b2, ...]`` of the `QNetwork`, as ``nn.Linear`` stores them.
-        obs: ``[B, D]`` observations.
+        params: ``[W1, b1, W2, b2, ...]``, as ``nn.Linear`` stores them.
+        x: ``[N, D]`` observations.
+
+    Returns:
+        ``[N, A]`` Q-values, the inputs of every layer, and the pre-activations of the hidden layers.
+    """
+    inputs, pre = [x], []
+    last = len(params) - 2
+    for k in range(0, len(params), 2):
+        z = torch.addmm(params[k + 1], x, params[k].t())  # [N, out]
+        if k < last:
+            pre.append(z)
+            x = torch.relu(z)
+            inputs.append(x)
+        else:
+            x = z
+    return x, inputs, pre
+
+
+def backward(params: list[torch.Tensor], q_values: torch.Tensor, inputs: list[torch.Tensor],
+             pre: list[torch.Tensor], actions: torch.Tensor, targets: torch.Tensor
+             ) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Return the TD loss of `td_loss` and its gradient for every parameter, by hand-written backprop.
+
+    For a network this small the autograd engine's bookkeeping costs more than the arithmetic; a test
+    checks this against autograd.
+
+    Args:
+        params: ``[W1, b1, W2, b2, ...]``.
+        q_values: ``[B, A]`` from `forward_cache`.
+        inputs: Layer inputs from `forward_cache` (their first ``B`` rows are used).
+        pre: Hidden pre-activations from `forward_cache` (first ``B`` rows).
         actions: ``[B]`` int64 actions taken.
         targets: ``[B]`` targets.
 
     Returns:
         The scalar loss and one gradient per parameter, in ``params`` order.
     """
-    weights, biases = params[0::2], params[1::2]
-    inputs, pre = [obs], []
-    x = obs
-    for k, (w, b) in enumerate(zip(weights, biases, strict=True)):
-        z = torch.addmm(b, x, w.t())  # [B, out]
-        if k < len(weights) - 1:
-            pre.append(z)
-            x = torch.relu(z)
-            inputs.append(x)
-        else:
-            x = z
+    rows = len(targets)
     index = actions.unsqueeze(1)  # [B, 1]
-    error = x.gather(1, index).squeeze(1) - targets  # [B]
+    error = q_values[:rows].gather(1, index).squeeze(1) - targets  # [B]
     loss = error.square().mean()
-    delta = torch.zeros_like(x).scatter_(1, index, (2.0 / len(error)) * error.unsqueeze(1))  # [B, A]
+    delta = torch.zeros_like(q_values[:rows]).scatter_(1, index, (2.0 / rows) * error.unsqueeze(1))  # [B, A]
     grads: list[torch.Tensor] = []
-    for k in range(len(weights) - 1, -1, -1):
-        grads.append(delta.sum(0))  # bias
-        grads.append(delta.t() @ inputs[k])  # weight [out, in]
+    for k in range(len(params) // 2 - 1, -1, -1):
+        grads.append(delta.sum(0))  # bias [out]
+        grads.append(delta.t() @ inputs[k][:rows])  # weight [out, in]
         if k:
-            delta = (delta @ weights[k]) * (pre[k - 1] > 0)
+            delta = (delta @ params[2 * k]) * (pre[k - 1][:rows] > 0)
     grads.reverse()
     return loss, grads
+
+
+def mse_gradients(params: list[torch.Tensor], obs: torch.Tensor, actions: torch.Tensor,
+                  targets: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    """Return the TD loss and its gradients on ``obs``: `forward_cache` then `backward`.
+
+    Args:
+        params: ``[W1, b1, W2, b2, ...]``.
+        obs: ``[B, D]`` observations.
+        actions: ``[B]`` int64 actions taken.
+        targets: ``[B]`` targets.
+
+    Returns:
+        The scalar loss and one gradient per parameter.
+    """
+    return backward(params, *forward_cache(params, obs), actions, targets)
 
 
 class DoubleDQN:
@@ -135,13 +167,15 @@ class DoubleDQN:
             The loss (a 0-d tensor; reading it forces no synchronisation until asked).
         """
         with torch.no_grad():
-            # Plain calls to the layers, not through nn.Module.__call__, whose hooks cost more than the math.
-            next_q_online = mlp(self._online_params, batch.next_obs)  # [B, A]
+            rows = len(batch.obs)
+            # One online pass over [obs; next_obs] serves both the loss and the Double-DQN argmax; plain
+            # tensor calls skip nn.Module.__call__, whose hooks cost more than the math here.
+            q_all, inputs, pre = forward_cache(self._online_params, torch.cat((batch.obs, batch.next_obs)))
             next_q_target = mlp(self._target_params, batch.next_obs)  # [B, A]
             discounts = torch.pow(self.config.gamma, batch.horizons) if self.config.n_step > 1 else self.config.gamma
-            targets = double_dqn_target(batch.rewards, next_q_online, next_q_target, batch.terminated,
+            targets = double_dqn_target(batch.rewards, q_all[rows:], next_q_target, batch.terminated,
                                         discounts)  # [B]
-            loss, grads = mse_gradients(self._online_params, batch.obs, batch.actions, targets)
+            loss, grads = backward(self._online_params, q_all, inputs, pre, batch.actions, targets)
             self._adam_step(grads)
         with torch.no_grad():
             # target <- target + tau (online - target), all parameters in one foreach kernel.
