@@ -86,12 +86,27 @@ class TrainConfig:
     """Where training episodes start: ``fixed`` (the kitchen's start pose, as in the paper) or ``random``
     (a random reachable cell and heading, an exploration aid). Evaluation always starts fixed."""
 
+    subgoal_starts: bool = False
+    """With random training starts, also start at a uniformly drawn sub-goal of the task, the earlier
+    sub-goals' effects applied (e.g. the fridge already open): a curriculum for multi-step tasks. Only
+    kitchens with two or more sub-goals draw; evaluation always starts fixed at the first sub-goal."""
+
+    step_cost: float = 0.0
+    """Subtracted from every reward the learner stores (the logged return is the env's). With the
+    potential reward the shortest completion stays optimal, and each extra action costs ``step_cost``
+    more than the 1 % discount gap, so a plan one action too long is clearly worse."""
+
     until_optimal: bool = False
     """End a kitchen's training once the greedy policy completes the task in the planner's optimal number
     of actions with zero fails, ``patience`` evaluations in a row (multitask: every kitchen at once)."""
 
     patience: int = 3
     """Consecutive optimal evaluations that end training under ``until_optimal``."""
+
+    plateau: int = 0
+    """Under ``until_optimal``, also end a phase once its best greedy result so far completes every one
+    of its kitchens and has not strictly improved (more kitchens solved, fewer actions, fewer fails) for
+    this many evaluations; the best policy is the one kept. 0 turns the plateau stop off."""
 
     eval_interval: int = 1
     """Episodes (multitask: rounds over all kitchens) between greedy evaluations from the fixed start.
@@ -123,6 +138,8 @@ class TrainConfig:
                      "checkpoint_interval", "n_step"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
+        if self.plateau < 0 or self.step_cost < 0:
+            raise ValueError("plateau and step_cost must not be negative")
         if self.learning_starts < self.batch_size:
             raise ValueError(f"learning_starts: must be at least batch_size ({self.batch_size})")
         if self.buffer_size < self.batch_size:

@@ -59,6 +59,7 @@ class KitchenProgress:
         successes: Success flags of the last 100 episodes.
         episodes_to_optimal: Episodes played when the final run of optimal evaluations began, if one did.
         wall_clock_s: Seconds spent training its phase (per-kitchen protocol; shared in multitask).
+        stopped_by: Why its phase ended: ``optimal``, ``plateau`` or ``episodes`` (the cap N).
     """
 
     name: str
@@ -69,6 +70,7 @@ class KitchenProgress:
     successes: list[int] = field(default_factory=list)
     episodes_to_optimal: int | None = None
     wall_clock_s: float = 0.0
+    stopped_by: str = ""
 
 
 class Trainer:
@@ -98,6 +100,7 @@ class Trainer:
         self.streak = 0
         self.streak_start = 0
         self.best: list[float] | None = None
+        self.since_best = 0
         self.rows = 0
         self.kitchens: list[KitchenProgress] = []
         self.rng = np.random.default_rng()
@@ -130,6 +133,7 @@ class Trainer:
         doc = evaluate_run(self.run_dir)
         doc["training"] = [{"name": k.name, "episodes": k.episodes, "episodes_to_optimal": k.episodes_to_optimal,
                             "goals": k.goals, "optimal_actions": k.optimal_actions,
+                            "stopped_by": k.stopped_by,
                             "wall_clock_s": round(k.wall_clock_s, 3)} for k in self.kitchens]
         doc["wall_clock_s"] = round(sum(k.wall_clock_s for k in self.kitchens), 3)
         write_text_atomically(self.run_dir / EVAL, json.dumps(doc, indent=2) + "\n")
@@ -192,6 +196,7 @@ class Trainer:
         self.streak = 0
         self.streak_start = 0
         self.best = None
+        self.since_best = 0
 
     def _add_time(self, group: list[int], since: float) -> None:
         for i in group:
@@ -204,13 +209,17 @@ class Trainer:
         start = config.train_start
         if start == "alternate":  # random starts for coverage, every other episode from the fixed start
             start = "random" if self.kitchens[index].episodes % 2 == 0 else "fixed"
-        obs, _ = env.reset(seed=int(rng.integers(2**31)), options={"start": start})
+        options: dict[str, Any] = {"start": start}
+        if start == "random" and config.subgoal_starts and len(env.task) > 1:
+            options["subgoal"] = int(rng.integers(len(env.task)))
+        obs, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
         ret, fails, actions, terminated = 0.0, 0, 0, False
         n, gamma = config.n_step, config.gamma
         pending: list[tuple[np.ndarray, int, float]] = []  # the last n steps' (obs, action, reward)
         while actions < config.max_steps and not terminated:
             action = learner.act(obs, epsilon(config, self.t), rng)
-            next_obs, reward, terminated, _, info = env.step(action)
+            next_obs, env_reward, terminated, _, info = env.step(action)
+            reward = env_reward - config.step_cost
             actions += 1
             truncated = actions == config.max_steps and not terminated
             if n == 1:
@@ -229,7 +238,7 @@ class Trainer:
             self.t += 1
             if len(buffer) >= config.learning_starts:
                 learner.update(buffer.sample(config.batch_size, rng))
-            ret += reward
+            ret += env_reward
             fails += int(info["failed"])
             obs = next_obs
         k = self.kitchens[index]
@@ -256,6 +265,10 @@ class Trainer:
         else:
             self.streak = 0
         score = [sum(r.success for r in results), -sum(r.actions for r in results), -sum(r.fails for r in results)]
+        if self.best is None or score > self.best:
+            self.since_best = 0
+        else:
+            self.since_best += 1
         if self.best is None or score >= self.best:
             self.best = score
             self._save_policy(group, results)
@@ -265,7 +278,13 @@ class Trainer:
         else:
             for i in group:
                 self.kitchens[i].episodes_to_optimal = None
-        return self.config.until_optimal and self.streak >= self.config.patience
+        plateaued = (self.config.plateau > 0 and self.best[0] == len(group)
+                     and self.since_best >= self.config.plateau)
+        stop = self.config.until_optimal and (self.streak >= self.config.patience or plateaued)
+        for i in group:
+            self.kitchens[i].stopped_by = ("optimal" if self.streak >= self.config.patience else "plateau") if stop \
+                else "episodes"
+        return stop
 
     def _save_policy(self, group: list[int], results: list[Rollout]) -> None:
         assert self.learner is not None
@@ -285,7 +304,7 @@ class Trainer:
             state["buffer"] = self.buffer.state_dict()
         meta = {"kind": STATE_KIND, "config_digest": self.config.digest(), "phase": self.phase, "round": self.round,
                 "t": self.t, "streak": self.streak, "streak_start": self.streak_start, "best": self.best,
-                "rows": self.rows, "kitchens": [asdict(k) for k in self.kitchens],
+                "since_best": self.since_best, "rows": self.rows, "kitchens": [asdict(k) for k in self.kitchens],
                 "rng": self.rng.bit_generator.state, "n_actions": self.learner.n_actions if self.learner else None}
         save_checkpoint(self.run_dir / STATE, state, meta)
 
@@ -304,6 +323,7 @@ class Trainer:
             self.phase, self.round, self.t = meta["phase"], meta["round"], meta["t"]
             self.streak, self.streak_start, self.best = meta["streak"], meta["streak_start"], meta["best"]
             self.rows = meta["rows"]
+            self.since_best = meta.get("since_best", 0)
             self.kitchens = [KitchenProgress(**k) for k in meta["kitchens"]]
             self.rng = np.random.default_rng()
             self.rng.bit_generator.state = meta["rng"]

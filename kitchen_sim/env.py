@@ -114,7 +114,8 @@ class KitchenEnv(gymnasium.Env):
     ## Starting State
     The kitchen's start pose from its spec, with every object as the spec places it. ``reset`` with
     ``options={"start": "random"}`` starts from a random reachable cell and heading instead, drawn
-    from the seeded generator.
+    from the seeded generator. ``options={"subgoal": k}`` starts at sub-goal ``k`` with the earlier
+    sub-goals already done (each by its own action, e.g. the fridge door opened), for curricula.
 
     ## Episode End
     Termination when the last sub-goal is completed. Truncation after 100 actions, through
@@ -185,6 +186,7 @@ class KitchenEnv(gymnasium.Env):
         high[252:255] = (POSITION_BOUND, POSITION_BOUND, 3.0)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.subgoal = 0
+        self._subgoal_signatures: dict[int, int] = {}
         self._steps: dict[tuple[Any, ...], _Step] = {}
         self._obs: dict[tuple[Any, ...], np.ndarray] = {}
         self._key = self._state_key()
@@ -233,7 +235,8 @@ class KitchenEnv(gymnasium.Env):
 
         Args:
             seed: Seeds the generator behind random starts and the ``goal`` target rule.
-            options: ``{"start": "fixed" | "random"}``.
+            options: ``{"start": "fixed" | "random", "subgoal": k}``; ``subgoal`` (default 0) starts
+                at sub-goal ``k`` with the effects of sub-goals ``0..k-1`` applied (a training curriculum).
 
         Returns:
             The first observation and info.
@@ -242,16 +245,54 @@ class KitchenEnv(gymnasium.Env):
         start = (options or {}).get("start", "fixed")
         if start not in ("fixed", "random"):
             raise ValueError(f"Unknown start option: {start!r} (expected 'fixed' or 'random')")
+        subgoal = (options or {}).get("subgoal", 0)
+        if not isinstance(subgoal, int) or isinstance(subgoal, bool) or not 0 <= subgoal < len(self.task):
+            raise ValueError(f"subgoal option {subgoal!r} does not fit a task of {len(self.task)} sub-goals")
         self.world.reset()
+        if subgoal:
+            self.world.restore(self._subgoal_signature(subgoal), self.world.start_pose)
         if start == "random":
             cells = sorted(self.world.reachable_cells())
             i, j = cells[int(self.np_random.integers(len(cells)))]
             self.world.pose = Pose(i, j, int(self.np_random.integers(4)))
-        self.subgoal = 0
+        self.subgoal = subgoal
         self._key = self._state_key()
         percept = self.world.percept()
         info = self._info(percept, Outcome(True), None, False)
         return self._observe(percept).copy(), info
+
+    def _subgoal_signature(self, k: int) -> int:
+        """Return the world signature once sub-goals ``0..k-1`` are done (cached).
+
+        Each is done by its own action, from the first pose (in sorted cell and heading order) where it
+        succeeds on an object of its type.
+        """
+        if k in self._subgoal_signatures:
+            return self._subgoal_signatures[k]
+        signature = self._subgoal_signature(k - 1) if k > 1 else self.world.signature
+        world = self.world
+        world.restore(signature, world.start_pose)
+        self.subgoal = k - 1
+        goal = self.task[k - 1]
+        ids = set(world.object_ids(goal.object_type))
+        done = False
+        for i, j in sorted(world.reachable_cells()):
+            for heading in range(4):
+                pose = Pose(i, j, heading)
+                if not ids & set(world.percept(pose).reachable):
+                    continue
+                world.restore(signature, pose)
+                outcome = self._act(goal.action)
+                if outcome.ok and self._fits_goal(outcome.target, goal):
+                    done = True
+                    break
+                world.restore(signature, pose)
+            if done:
+                break
+        if not done:
+            raise ValueError(f"{world.name}: sub-goal {k - 1} ({goal}) cannot be done from any reachable pose")
+        self._subgoal_signatures[k] = world.signature
+        return world.signature
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Take one action.

@@ -212,6 +212,32 @@ def test_random_start_comes_from_the_seed():
     env.close()
 
 
+def test_subgoal_start_applies_the_earlier_subgoals(plans):
+    env = KitchenEnv("fridge-apple", obs_mode="goal")
+    fixed = env.reset(seed=3)
+    assert env.subgoal == 0 and not env.world.objects["fridge"].states["isOpen"]
+    obs, info = env.reset(seed=3, options={"subgoal": 1})
+    assert env.subgoal == info["subgoal"] == 1 and env.world.objects["fridge"].states["isOpen"]
+    assert info["pose"] == fixed[1]["pose"]  # the fixed start pose, with the door already open
+    # The rest of the optimal plan (after OpenObject) completes the task from the state it reaches.
+    plan = plans("fridge-apple")
+    rest = plan.actions[plan.actions.index(Actions.OpenObject) + 1:]
+    state = env.get_state()
+    state["world"]["pose"] = list(plan.poses[plan.actions.index(Actions.OpenObject) + 1])
+    env.set_state(state)
+    assert [env.step(a)[2] for a in rest][-1]
+    random = [env.reset(seed=s, options={"start": "random", "subgoal": 1})[1]["pose"] for s in (1, 1, 2)]
+    assert random[0] == random[1] != random[2] and env.subgoal == 1
+    # The default is untouched: sub-goal 0, the door closed, the same first observation as before.
+    again = env.reset(seed=3)
+    assert env.subgoal == 0 and not env.world.objects["fridge"].states["isOpen"]
+    assert np.array_equal(again[0], fixed[0])
+    for bad in (2, -1, True, "1"):
+        with pytest.raises(ValueError, match="subgoal"):
+            env.reset(options={"subgoal": bad})
+    env.close()
+
+
 @pytest.mark.parametrize("name", ["fridge-apple", "grab-apple"])
 def test_state_round_trip_gives_the_same_observation(name):
     env = KitchenEnv(name, obs_mode="goal")
