@@ -34,13 +34,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="where training episodes start (default alternate random/fixed; --paper: fixed)")
     p.add_argument("--paper", action="store_true",
                    help="Algorithm 2 unchanged: Figure 1's reward, fixed starts, lr 1e-4, eps decay 1000, "
-                        "1-step targets, patience 3 (default: the tuned settings in docs/learner.md)")
+                        "1-step targets, patience 3, no plateau stop, no sub-goal starts "
+                        "(default: the tuned settings in docs/learner.md)")
     p.add_argument("--until-optimal", dest="until_optimal", action="store_true", default=None,
                    help="stop a kitchen once its greedy policy is optimal PATIENCE evaluations in a row (default)")
     p.add_argument("--no-until-optimal", dest="until_optimal", action="store_false",
                    help="train the full N episodes per kitchen, as in the paper")
     p.add_argument("--patience", type=int, default=None,
                    help=f"optimal evaluations in a row (default {defaults.patience})")
+    p.add_argument("--plateau", type=int, default=None,
+                   help="also stop a kitchen whose best greedy result succeeds and has not improved for this many "
+                        "evaluations (default 100; --paper: 0, off)")
     p.add_argument("--out", default=None, help="run directory to create (default runs/<protocol>-seed<S>-<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue an interrupted run from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -91,7 +95,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     obs_mode = args.obs_mode or ("goal" if protocol == "multitask" else values.get("obs_mode", "paper"))
     values.update({"kitchens": parse_kitchens(args.kitchens), "protocol": protocol, "obs_mode": obs_mode,
                    "until_optimal": True if args.until_optimal is None else args.until_optimal})
-    for name in ("episodes", "seed", "patience", "train_start"):
+    for name in ("episodes", "seed", "patience", "plateau", "train_start"):
         if getattr(args, name) is not None:
             values[name] = getattr(args, name)
     return TrainConfig(**values)
@@ -104,7 +108,7 @@ def train_command(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     if args.resume is not None:
         given = [f"--{n.replace('_', '-')}" for n in ("kitchens", "protocol", "episodes", "seed", "obs_mode",
-                                                       "train_start", "until_optimal", "patience", "out")
+                                                       "train_start", "until_optimal", "patience", "plateau", "out")
                  if getattr(args, n) is not None] + (["--paper"] if args.paper else [])
         if given:
             raise ValueError(f"--resume takes the run's settings from its config.json; drop {', '.join(given)}")

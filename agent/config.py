@@ -189,8 +189,10 @@ TUNED: dict[str, Any] = {
     "train_start": "alternate",
     "n_step": 3,
     "lr": 1e-3,
-    "eps_decay": 10_000.0,
+    "eps_decay": 30_000.0,
     "patience": 1,
+    "plateau": 100,
+    "subgoal_starts": True,
 }
 """The command line's defaults where they deviate from Algorithm 2 (`TrainConfig`'s own defaults).
 

@@ -113,3 +113,36 @@ def test_n_step_transitions_sum_discounted_rewards_and_keep_their_horizon(tmp_pa
     for i, h in enumerate(n3["horizons"].astype(int)):
         assert h == min(3, len(r) - i)
         assert n3["rewards"][i] == pytest.approx(sum(g**k * r[i + k] for k in range(h)), abs=1e-5)
+
+
+def test_plateau_stop_ends_a_solved_phase_that_stops_improving(tmp_path):
+    from agent.config import TUNED
+
+    # A patience it cannot reach leaves the plateau stop: 3 evaluations after the first success that
+    # the rest did not beat (here 4 actions, one above optimal), keeping that best policy.
+    config = TrainConfig(**{**TUNED, "kitchens": ("grab-apple",), "episodes": 200, "until_optimal": True,
+                            "patience": 10_000, "plateau": 3})
+    doc = train(config, tmp_path / "run")
+    (training,) = doc["training"]
+    assert training["stopped_by"] == "plateau" and training["episodes"] < 200
+    (row,) = doc["kitchens"]
+    assert row["success"] and row["actions"] <= 5
+
+
+def test_subgoal_starts_begin_some_episodes_at_the_second_subgoal(tmp_path, monkeypatch):
+    from kitchen_sim.env import KitchenEnv
+
+    seen = []
+    real = KitchenEnv.reset
+
+    def spy(self, *, seed=None, options=None):
+        seen.append(dict(options or {}))
+        return real(self, seed=seed, options=options)
+
+    monkeypatch.setattr(KitchenEnv, "reset", spy)
+    config = replace(TINY, kitchens=("fridge-apple",), episodes=8, train_start="random", subgoal_starts=True,
+                     obs_mode="goal")
+    train(config, tmp_path / "run")
+    training = [o for o in seen if o.get("start") == "random"]
+    assert {o["subgoal"] for o in training} == {0, 1}
+    assert all(o.get("subgoal", 0) == 0 for o in seen if o.get("start") == "fixed")
