@@ -330,3 +330,23 @@ def test_vector_envs_run_the_kitchens(vector):
         obs, reward, terminated, truncated, _ = venv.step(venv.action_space.sample())
     assert obs.shape == (3, PAPER_SIZE) and reward.shape == (3,)
     venv.close()
+
+
+@pytest.mark.parametrize("name", KITCHEN_NAMES)
+def test_cached_env_matches_physics_on_every_step_of_a_long_random_run(name):
+    """Every caching layer (transitions, percepts, geometry, restores) against PyBullet asked afresh."""
+    cached, fresh = KitchenEnv(name), KitchenEnv(name, cache=False)
+    rng = np.random.default_rng(42)
+    for env in (cached, fresh):
+        env.reset(seed=0)
+    steps = 0
+    for a in rng.integers(12, size=1500):
+        one, two = cached.step(int(a)), fresh.step(int(a))
+        np.testing.assert_array_equal(one[0], two[0])
+        assert one[1:] == two[1:], (steps, Actions(int(a)))
+        steps += 1
+        if one[2] or steps % 100 == 0:
+            cached.reset()
+            fresh.reset()
+    cached.close()
+    fresh.close()
