@@ -14,33 +14,18 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import tempfile
 import time
 
 import gymnasium
 import torch
 
 import kitchen_sim
-from agent.config import TrainConfig
-from agent.train import KitchenProgress, Trainer
-from kitchen_sim.env import KitchenEnv
+from agent.throughput import learner_steps_per_s
 from kitchen_sim.kitchens import BUNDLED
 
 
 def ours(kitchen: str, steps: int, seed: int) -> float:
-    config = TrainConfig(kitchens=(kitchen,), episodes=10**6, seed=seed)
-    with tempfile.TemporaryDirectory() as tmp:
-        trainer = Trainer(config, tmp)
-        env = KitchenEnv(kitchen, obs_mode=config.obs_mode)
-        trainer.kitchens = [KitchenProgress(kitchen, optimal_actions=0)]
-        trainer._fresh_phase(int(env.action_space.n))
-        trainer._episode(0, env)  # warm the env cache and torch kernels before timing
-        start_t, start = trainer.t, time.perf_counter()
-        while trainer.t - start_t < steps:
-            trainer._episode(0, env)
-        elapsed = time.perf_counter() - start
-        env.close()
-    return (trainer.t - start_t) / elapsed
+    return learner_steps_per_s(kitchen, steps, seed)
 
 
 def sb3(kitchen: str, steps: int, seed: int) -> float:

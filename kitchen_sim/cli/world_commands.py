@@ -25,6 +25,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="measure env throughput (random policy, all bundled kitchens)")
     p.add_argument("--steps", type=int, default=30_000, help="env steps per kitchen and mode")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--learner-steps", type=int, default=3000,
+                   help="env steps of Double-DQN training to time on grab-apple (0 skips the learner)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.set_defaults(func=bench_command)
 
@@ -65,7 +67,18 @@ def bench_command(args: argparse.Namespace) -> int:
 
     if args.steps <= 0:
         raise ValueError(f"--steps must be positive, got {args.steps}")
+    if args.learner_steps < 0:
+        raise ValueError(f"--learner-steps must not be negative, got {args.learner_steps}")
     doc = run_env_bench(steps=args.steps, seed=args.seed)
     lines = [f"{mode:<28} {fig['steps_per_s']:>10,.0f} steps/s" for mode, fig in doc["modes"].items()]
+    if args.learner_steps:
+        # Imported here: the simulator's commands must not load torch.
+        from agent.throughput import learner_steps_per_s
+
+        rate = learner_steps_per_s("grab-apple", args.learner_steps, args.seed)
+        doc["learner"] = {"kitchen": "grab-apple", "steps": args.learner_steps, "steps_per_s": rate,
+                          "note": "Double-DQN training, one gradient step per env step, one thread; "
+                                  "benchmarks/learner_throughput.py compares Stable-Baselines3 side by side"}
+        lines.append(f"{'learner (training)':<28} {rate:>10,.0f} steps/s")
     emit(args, doc, "\n".join(lines))
     return 0

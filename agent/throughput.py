@@ -1,0 +1,42 @@
+"""Learner throughput: env steps per second while training, the figure compared with other learners."""
+
+from __future__ import annotations
+
+import tempfile
+import time
+
+import torch
+
+from agent.config import TrainConfig
+from agent.train import KitchenProgress, Trainer
+from kitchen_sim.env import KitchenEnv
+
+
+def learner_steps_per_s(kitchen: str = "grab-apple", steps: int = 5000, seed: int = 0) -> float:
+    """Train on one kitchen with the paper's hyper-parameters and return env steps per second.
+
+    One gradient step per env step, on one thread; the first episode (cache and kernel warm-up) is
+    not timed.
+
+    Args:
+        kitchen: A kitchen name or spec path.
+        steps: Env steps to time.
+        seed: Run seed.
+
+    Returns:
+        Env steps per second during training.
+    """
+    torch.set_num_threads(1)
+    config = TrainConfig(kitchens=(kitchen,), episodes=10**6, seed=seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = Trainer(config, tmp)
+        env = KitchenEnv(kitchen, obs_mode=config.obs_mode)
+        trainer.kitchens = [KitchenProgress(kitchen, optimal_actions=0)]
+        trainer._fresh_phase(int(env.action_space.n))
+        trainer._episode(0, env)
+        start_t, start = trainer.t, time.perf_counter()
+        while trainer.t - start_t < steps:
+            trainer._episode(0, env)
+        elapsed = time.perf_counter() - start
+        env.close()
+    return (trainer.t - start_t) / elapsed
