@@ -294,3 +294,19 @@ def test_open_fridge_is_skinny(world_factory):
     outline = np.array(world.manifest["outline"])
     width, length = sorted(outline.max(axis=0) - outline.min(axis=0))
     assert width <= 3.5 and length / width >= 3
+
+
+def test_kitchens_are_furnished_and_use_the_seed_types_as_distractors():
+    from kitchen_sim.vocabulary import OBJECT_TYPES
+
+    seen = set()
+    for name in KITCHEN_NAMES:
+        manifest = json.loads((resolve_scene(name) / "scene.json").read_text())
+        kinds = {b["kind"] for b in manifest["bodies"]}
+        types = {b["type"] for b in manifest["bodies"] if b["type"]}
+        assert {"counter", "cabinet", "sink", "faucet", "fridge", "light_switch"} <= kinds, name
+        # The galley of open-fridge is too skinny for a table; every other kitchen has one.
+        assert ("table" in kinds) == (name != "open-fridge"), name
+        assert len(types) >= 13, (name, types)
+        seen |= types
+    assert seen == set(OBJECT_TYPES)
