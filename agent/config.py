@@ -108,6 +108,13 @@ class TrainConfig:
     of its kitchens and has not strictly improved (more kitchens solved, fewer actions, fewer fails) for
     this many evaluations; the best policy is the one kept. 0 turns the plateau stop off."""
 
+    plateau_lr_drops: int = 0
+    """How many times a plateau first multiplies the learning rate by ``plateau_lr_factor`` and trains on
+    (reduce-on-plateau) before it ends the phase. 0: a plateau ends the phase at once."""
+
+    plateau_lr_factor: float = 0.3
+    """The factor a plateau applies to the learning rate, under ``plateau_lr_drops``."""
+
     eval_interval: int = 1
     """Episodes (multitask: rounds over all kitchens) between greedy evaluations from the fixed start.
     An evaluation is a single deterministic rollout of at most ``max_steps`` forward passes."""
@@ -138,8 +145,10 @@ class TrainConfig:
                      "checkpoint_interval", "n_step"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
-        if self.plateau < 0 or self.step_cost < 0:
-            raise ValueError("plateau and step_cost must not be negative")
+        if self.plateau < 0 or self.step_cost < 0 or self.plateau_lr_drops < 0:
+            raise ValueError("plateau, plateau_lr_drops and step_cost must not be negative")
+        if not 0 < self.plateau_lr_factor < 1:
+            raise ValueError(f"plateau_lr_factor: must lie in (0, 1), got {self.plateau_lr_factor}")
         if self.learning_starts < self.batch_size:
             raise ValueError(f"learning_starts: must be at least batch_size ({self.batch_size})")
         if self.buffer_size < self.batch_size:

@@ -60,6 +60,7 @@ class KitchenProgress:
         episodes_to_optimal: Episodes played when the final run of optimal evaluations began, if one did.
         wall_clock_s: Seconds spent training its phase (per-kitchen protocol; shared in multitask).
         stopped_by: Why its phase ended: ``optimal``, ``plateau`` or ``episodes`` (the cap N).
+        lr_drops: Plateaus that reduced the learning rate instead of ending the phase.
     """
 
     name: str
@@ -71,6 +72,7 @@ class KitchenProgress:
     episodes_to_optimal: int | None = None
     wall_clock_s: float = 0.0
     stopped_by: str = ""
+    lr_drops: int = 0
 
 
 class Trainer:
@@ -101,6 +103,7 @@ class Trainer:
         self.streak_start = 0
         self.best: list[float] | None = None
         self.since_best = 0
+        self.lr_drops = 0
         self.rows = 0
         self.kitchens: list[KitchenProgress] = []
         self.rng = np.random.default_rng()
@@ -130,10 +133,11 @@ class Trainer:
         with open(self.run_dir / METRICS, "a", newline="") as metrics:
             while self.phase < len(self.phases):
                 self._run_phase(metrics)
-        doc = evaluate_run(self.run_dir)
+        # The test episodes and their GIFs are `kitchen-sim evaluate`'s job; training only scores.
+        doc = evaluate_run(self.run_dir, episodes=False)
         doc["training"] = [{"name": k.name, "episodes": k.episodes, "episodes_to_optimal": k.episodes_to_optimal,
                             "goals": k.goals, "optimal_actions": k.optimal_actions,
-                            "stopped_by": k.stopped_by,
+                            "stopped_by": k.stopped_by, "lr_drops": k.lr_drops,
                             "wall_clock_s": round(k.wall_clock_s, 3)} for k in self.kitchens]
         doc["wall_clock_s"] = round(sum(k.wall_clock_s for k in self.kitchens), 3)
         write_text_atomically(self.run_dir / EVAL, json.dumps(doc, indent=2) + "\n")
@@ -197,6 +201,7 @@ class Trainer:
         self.streak_start = 0
         self.best = None
         self.since_best = 0
+        self.lr_drops = 0
 
     def _add_time(self, group: list[int], since: float) -> None:
         for i in group:
@@ -280,6 +285,16 @@ class Trainer:
                 self.kitchens[i].episodes_to_optimal = None
         plateaued = (self.config.plateau > 0 and self.best[0] == len(group)
                      and self.since_best >= self.config.plateau)
+        if plateaued and self.lr_drops < self.config.plateau_lr_drops:
+            # Reduce-on-plateau: a smaller step resolves the ~1 % value gap between an optimal plan and
+            # one a step longer, which the larger step that learned the task quickly keeps jumping over.
+            self.lr_drops += 1
+            self.since_best = 0
+            plateaued = False
+            for param_group in self.learner.optimizer.param_groups:
+                param_group["lr"] *= self.config.plateau_lr_factor
+            for i in group:
+                self.kitchens[i].lr_drops = self.lr_drops
         stop = self.config.until_optimal and (self.streak >= self.config.patience or plateaued)
         for i in group:
             self.kitchens[i].stopped_by = ("optimal" if self.streak >= self.config.patience else "plateau") if stop \
@@ -304,7 +319,8 @@ class Trainer:
             state["buffer"] = self.buffer.state_dict()
         meta = {"kind": STATE_KIND, "config_digest": self.config.digest(), "phase": self.phase, "round": self.round,
                 "t": self.t, "streak": self.streak, "streak_start": self.streak_start, "best": self.best,
-                "since_best": self.since_best, "rows": self.rows, "kitchens": [asdict(k) for k in self.kitchens],
+                "since_best": self.since_best, "lr_drops": self.lr_drops, "rows": self.rows,
+                "kitchens": [asdict(k) for k in self.kitchens],
                 "rng": self.rng.bit_generator.state, "n_actions": self.learner.n_actions if self.learner else None}
         save_checkpoint(self.run_dir / STATE, state, meta)
 
@@ -324,6 +340,7 @@ class Trainer:
             self.streak, self.streak_start, self.best = meta["streak"], meta["streak_start"], meta["best"]
             self.rows = meta["rows"]
             self.since_best = meta.get("since_best", 0)
+            self.lr_drops = meta.get("lr_drops", 0)
             self.kitchens = [KitchenProgress(**k) for k in meta["kitchens"]]
             self.rng = np.random.default_rng()
             self.rng.bit_generator.state = meta["rng"]

@@ -146,3 +146,15 @@ def test_subgoal_starts_begin_some_episodes_at_the_second_subgoal(tmp_path, monk
     training = [o for o in seen if o.get("start") == "random"]
     assert {o["subgoal"] for o in training} == {0, 1}
     assert all(o.get("subgoal", 0) == 0 for o in seen if o.get("start") == "fixed")
+
+
+def test_a_plateau_first_lowers_the_learning_rate_then_ends_the_phase(tmp_path):
+    from agent.config import TUNED
+
+    config = TrainConfig(**{**TUNED, "kitchens": ("grab-apple",), "episodes": 300, "until_optimal": True,
+                            "patience": 10_000, "plateau": 3, "plateau_lr_drops": 1})
+    doc = train(config, tmp_path / "run")
+    (training,) = doc["training"]
+    assert training["stopped_by"] == "plateau" and training["lr_drops"] == 1
+    with pytest.raises(ValueError, match="plateau_lr_factor"):
+        TrainConfig(plateau_lr_factor=1.5)
