@@ -23,7 +23,6 @@ class Actions(IntEnum):
 
 
 ACTIONS: tuple[Actions, ...] = tuple(Actions)
-MOVE_ACTIONS: frozenset[Actions] = frozenset(ACTIONS[:6])
 INTERACTION_ACTIONS: tuple[Actions, ...] = ACTIONS[6:]
 
 

@@ -7,7 +7,6 @@ See ``docs/scene-spec.md`` for the reference of every field.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import tomllib
@@ -451,15 +450,3 @@ def load_spec(path: str | Path) -> SceneSpec:
     except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise SpecError(f"not valid {'JSON' if path.suffix == '.json' else 'TOML'}: {exc}", path=str(path)) from None
     return spec_from_dict(data, source=str(path))
-
-
-def spec_sha256(path: str | Path) -> str:
-    """Return the sha256 of a spec file's bytes.
-
-    Args:
-        path: The spec file.
-
-    Returns:
-        The hex digest.
-    """
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

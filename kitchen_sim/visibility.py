@@ -46,20 +46,6 @@ class Percept:
     visible: tuple[Sighting, ...]
     reachable: tuple[str, ...]
 
-    def distance(self, object_id: str) -> float | None:
-        """Return the distance to a visible object, or None if it is not visible.
-
-        Args:
-            object_id: The object's id.
-
-        Returns:
-            Metres, or None.
-        """
-        for sighting in self.visible:
-            if sighting.object_id == object_id:
-                return sighting.distance
-        return None
-
 
 def sample_points(aabb_min: np.ndarray, aabb_max: np.ndarray) -> np.ndarray:
     """Return 9 points inside a box: its centre and 8 points towards its corners.
