@@ -2,12 +2,12 @@
 
 None of the five bundled kitchens has a non-rectangular room, or a goal hidden behind furniture:
 here the fridge stands out from the wall at the inner corner of the L, so the switch on the wall
-behind it cannot be seen from the start, at the west end of the lower leg. The robot must walk up into
-the upper leg, past the fridge, and turn to face the wall behind it.
+behind it cannot be seen from the lower leg, nor from the start, where the robot faces away from it
+at the foot of the upper leg. It must back up past the fridge and turn to face the wall behind it.
 
     python examples/l_shaped_kitchen.py            # writes examples/l_shaped_kitchen.toml, validates, plans
     kitchen-sim scene show examples/l_shaped_kitchen.toml --out l_shaped.png
-    kitchen-sim train --kitchens examples/l_shaped_kitchen.toml --episodes 300 --seed 0 --out runs/l-shaped
+    kitchen-sim train --kitchens examples/l_shaped_kitchen.toml --seed 0 --out runs/l-shaped
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ def l_shaped_kitchen(name: str = "l-shaped-lights-off") -> Kitchen:
     return (
         Kitchen(name, "Switch off the light on the wall behind the fridge, round the corner of an L-shaped room.")
         .room(OUTLINE)
-        .robot(start=(1.75, 2.25), heading=90)
+        .robot(start=(1.25, 3.5), heading=270)
         .task("ToggleObjectOff", "LightSwitch")
         # The lower leg: a run of counters and a sink along the south wall.
         .counter(id="counter-1", center=(1.5, 0.3), size=(3.0, 0.6, 0.9), facing="north",

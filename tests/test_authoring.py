@@ -157,3 +157,14 @@ def test_example_is_l_shaped_and_its_switch_is_hidden_behind_the_fridge() -> Non
         assert lower_leg and not seen
     finally:
         world.close()
+
+
+def test_a_short_ddqn_run_on_the_example_kitchen_reaches_success(tmp_path):
+    from agent.config import TUNED, TrainConfig
+    from agent.train import train
+
+    spec = Path(__file__).resolve().parents[1] / "examples" / "l_shaped_kitchen.toml"
+    config = TrainConfig(**{**TUNED, "kitchens": (str(spec),), "episodes": 300, "until_optimal": True, "seed": 0})
+    (row,) = train(config, tmp_path / "run")["kitchens"]
+    assert row["success"] and row["fails"] == 0
+    assert row["actions"] <= row["optimal_actions"] + 2
