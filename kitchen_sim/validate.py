@@ -20,7 +20,7 @@ import json
 import math
 import tempfile
 from collections import deque
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -532,13 +532,20 @@ def _physics_checks(spec: SceneSpec, scene: Path, earlier: Iterable[Problem]) ->
         world.close()
 
 
+def _unreported_objects(spec: SceneSpec, reported: set[str]) -> Iterator[tuple[int, Any, str]]:
+    """Yield ``(index, object, field path)`` for each object with no problem reported yet."""
+    for k, o in enumerate(spec.objects):
+        field = _object_field(spec, k)
+        if field not in reported:
+            yield k, o, field
+
+
 def _check_placed_objects_in_room(spec: SceneSpec, c: int, object_uid: Mapping[str, int],
                                   reported: set[str]) -> list[Problem]:
     """Objects placed ``on``/``in`` a receptacle that the compiler put (partly) inside a wall."""
     problems = []
-    for k, o in enumerate(spec.objects):
-        field = _object_field(spec, k)
-        if o.position is not None or field in reported:
+    for _, o, field in _unreported_objects(spec, reported):
+        if o.position is not None:
             continue
         lo, hi = pybullet.getAABB(object_uid[o.id], -1, physicsClientId=c)
         if _outside_room(spec, _Box(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2])):
@@ -557,10 +564,7 @@ def _check_object_contacts(spec: SceneSpec, world: Any, label: Mapping[int, str]
                            reported: set[str]) -> list[Problem]:
     c = world.client
     problems = []
-    for k, o in enumerate(spec.objects):
-        field = _object_field(spec, k)
-        if field in reported:
-            continue
+    for k, o, field in _unreported_objects(spec, reported):
         uid = object_uid[o.id]
         lo, hi = pybullet.getAABB(uid, -1, physicsClientId=c)
         near = sorted({b for b, _ in pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ()} - {uid})
@@ -586,10 +590,7 @@ def _check_object_support(spec: SceneSpec, c: int, label: Mapping[int, str], obj
                           reported: set[str], park: tuple[float, float, float]) -> list[Problem]:
     """Cast a ray down from each object's base, with the object moved out of the way, to find its surface."""
     problems = []
-    for k, o in enumerate(spec.objects):
-        field = _object_field(spec, k)
-        if field in reported:
-            continue
+    for _, o, field in _unreported_objects(spec, reported):
         uid = object_uid[o.id]
         pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
         lo, _ = pybullet.getAABB(uid, -1, physicsClientId=c)
