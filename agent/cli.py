@@ -10,7 +10,7 @@ import os
 import time
 from pathlib import Path
 
-from agent.config import OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
+from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
 from kitchen_sim.kitchens import KITCHEN_NAMES, is_spec_path, resolve_scene
 
 
@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"optimal evaluations in a row (default {defaults.patience})")
     p.add_argument("--plateau", type=int, default=None,
                    help="also stop a kitchen whose best greedy result succeeds and has not improved for this many "
-                        "evaluations (default 100; --paper: 0, off)")
+                        "evaluations (default 300, multitask 200; --paper: 0, off)")
     p.add_argument("--out", default=None, help="run directory to create (default runs/<protocol>-seed<S>-<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue an interrupted run from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -91,7 +91,8 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
         The config.
     """
     protocol = args.protocol or "per-kitchen"
-    values = {} if getattr(args, "paper", False) else dict(TUNED)
+    paper = getattr(args, "paper", False)
+    values = {} if paper else {**TUNED, **(MULTITASK if protocol == "multitask" else {})}
     obs_mode = args.obs_mode or ("goal" if protocol == "multitask" else values.get("obs_mode", "paper"))
     values.update({"kitchens": parse_kitchens(args.kitchens), "protocol": protocol, "obs_mode": obs_mode,
                    "until_optimal": True if args.until_optimal is None else args.until_optimal})

@@ -115,6 +115,10 @@ class TrainConfig:
     plateau_lr_factor: float = 0.3
     """The factor a plateau applies to the learning rate, under ``plateau_lr_drops``."""
 
+    eval_target: bool = False
+    """Also evaluate the target network (a Polyak average of the online weights over the last ~1/tau
+    steps) and keep whichever of the two greedy policies scores better; ties keep the online one."""
+
     eval_interval: int = 1
     """Episodes (multitask: rounds over all kitchens) between greedy evaluations from the fixed start.
     An evaluation is a single deterministic rollout of at most ``max_steps`` forward passes."""
@@ -200,13 +204,24 @@ TUNED: dict[str, Any] = {
     "lr": 1e-3,
     "eps_decay": 30_000.0,
     "patience": 1,
-    "plateau": 100,
+    "plateau": 300,
     "subgoal_starts": True,
+    "eval_target": True,
 }
 """The command line's defaults where they deviate from Algorithm 2 (`TrainConfig`'s own defaults).
 
 Each deviation, its reason and the measurements behind it are in ``docs/learner.md``;
 ``kitchen-sim train --paper`` trains with Algorithm 2 unchanged."""
+
+MULTITASK: dict[str, Any] = {
+    "hidden": (128, 128),
+    "buffer_size": 50_000,
+    "eps_decay": 150_000.0,
+    "plateau": 200,
+}
+"""On top of `TUNED`, the command line's defaults for ``--protocol multitask``: one network for five
+kitchens gets twice the width, five times the replay and five times the exploration schedule (a
+round plays five episodes), so that each kitchen sees what it would see in its own phase."""
 
 
 def epsilon(config: TrainConfig, t: int) -> float:

@@ -142,6 +142,18 @@ class DoubleDQN:
         """
         return int(mlp(self._online_params, torch.from_numpy(obs).unsqueeze(0)).argmax())
 
+    @torch.inference_mode()
+    def greedy_target(self, obs: np.ndarray) -> int:
+        """Return argmax_a Q_target(obs, a), the greedy policy of the averaged weights.
+
+        Args:
+            obs: ``[obs_dim]`` observation.
+
+        Returns:
+            The action index (ties go to the lowest index).
+        """
+        return int(mlp(self._target_params, torch.from_numpy(obs).unsqueeze(0)).argmax())
+
     def act(self, obs: np.ndarray, eps: float, rng: np.random.Generator) -> int:
         """Return an epsilon-greedy action.
 

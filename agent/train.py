@@ -43,6 +43,8 @@ from kitchen_sim.planner import plan
 METRIC_FIELDS = ("kitchen", "episode", "return", "avg_return_100", "goals", "actions", "fails", "epsilon", "success",
                  "eval_actions", "eval_fails")
 STATE_KIND = "train-state"
+Pending = tuple[np.ndarray, int, float]
+"""One step awaiting its n-step return: observation, action, reward."""
 WINDOW = 100
 
 
@@ -219,27 +221,17 @@ class Trainer:
             options["subgoal"] = int(rng.integers(len(env.task)))
         obs, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
         ret, fails, actions, terminated = 0.0, 0, 0, False
-        n, gamma = config.n_step, config.gamma
-        pending: list[tuple[np.ndarray, int, float]] = []  # the last n steps' (obs, action, reward)
+        pending: list[Pending] = []  # the last n steps
         while actions < config.max_steps and not terminated:
             action = learner.act(obs, epsilon(config, self.t), rng)
             next_obs, env_reward, terminated, _, info = env.step(action)
             reward = env_reward - config.step_cost
             actions += 1
             truncated = actions == config.max_steps and not terminated
-            if n == 1:
-                buffer.add(obs, action, reward, next_obs, terminated, truncated)
-            else:
-                pending.append((obs, action, reward))
-                # Store the oldest pending step once it spans n steps, and all of them when the episode ends.
-                while pending and (len(pending) == n or terminated or truncated):
-                    ret_n = 0.0
-                    for _, _, r in reversed(pending):
-                        ret_n = r + gamma * ret_n
-                    first_obs, first_action, _ = pending.pop(0)
-                    buffer.add(first_obs, first_action, ret_n, next_obs, terminated, truncated, len(pending) + 1)
-                    if not (terminated or truncated):
-                        break
+            pending.append((obs, action, reward))
+            # Store the oldest pending step once it spans n steps, and all of them when the episode ends.
+            self._store_returns(pending, next_obs, terminated=terminated, truncated=truncated,
+                                every=terminated or truncated)
             self.t += 1
             if len(buffer) >= config.learning_starts:
                 learner.update(buffer.sample(config.batch_size, rng))
@@ -256,10 +248,36 @@ class Trainer:
                 "fails": fails, "epsilon": f"{epsilon(config, self.t):.6f}", "success": int(terminated),
                 "eval_actions": "", "eval_fails": ""}
 
+    def _store_returns(self, pending: list[Pending], next_obs: np.ndarray, *,
+                       terminated: bool, truncated: bool, every: bool) -> None:
+        """Move pending steps into the buffer as discounted returns that bootstrap from ``next_obs``.
+
+        The oldest step is stored once it spans ``n_step`` steps; with ``every``, all of them are, each
+        with its own horizon (the episode ended).
+        """
+        assert self.buffer is not None
+        gamma = self.config.gamma
+        while pending and (every or len(pending) == self.config.n_step):
+            ret_n = 0.0
+            for _, _, r in reversed(pending):
+                ret_n = r + gamma * ret_n
+            first_obs, first_action, _ = pending.pop(0)
+            self.buffer.add(first_obs, first_action, ret_n, next_obs, terminated, truncated, len(pending) + 1)
+
     def _evaluate(self, group: list[int], envs: dict[int, KitchenEnv], rows: list[dict[str, Any]]) -> bool:
         """Evaluate the greedy policy on the phase's kitchens; save it if best; return whether to stop."""
         assert self.learner is not None
-        results: list[Rollout] = [greedy_rollout(envs[i], self.learner.greedy, self.config.max_steps) for i in group]
+        networks = [("online", self.learner.greedy)]
+        if self.config.eval_target:
+            networks.append(("target", self.learner.greedy_target))
+        chosen: tuple[list[float], str, list[Rollout]] | None = None
+        for network, policy in networks:
+            trial = [greedy_rollout(envs[i], policy, self.config.max_steps) for i in group]
+            trial_score = self._score(trial)
+            if chosen is None or trial_score > chosen[0]:
+                chosen = (trial_score, network, trial)
+        assert chosen is not None
+        score, network, results = chosen
         for row, result in zip(rows, results, strict=True):
             row["eval_actions"], row["eval_fails"] = result.actions, result.fails
         optimal = all(is_optimal(r, self.kitchens[i].optimal_actions) for i, r in zip(group, results, strict=True))
@@ -269,14 +287,13 @@ class Trainer:
             self.streak += 1
         else:
             self.streak = 0
-        score = [sum(r.success for r in results), -sum(r.actions for r in results), -sum(r.fails for r in results)]
         if self.best is None or score > self.best:
             self.since_best = 0
         else:
             self.since_best += 1
         if self.best is None or score >= self.best:
             self.best = score
-            self._save_policy(group, results)
+            self._save_policy(group, results, network)
         if optimal:
             for i in group:
                 self.kitchens[i].episodes_to_optimal = self.streak_start
@@ -301,14 +318,20 @@ class Trainer:
                 else "episodes"
         return stop
 
-    def _save_policy(self, group: list[int], results: list[Rollout]) -> None:
+    @staticmethod
+    def _score(results: list[Rollout]) -> list[float]:
+        """Rank an evaluation: kitchens solved, then fewer actions, then fewer fails."""
+        return [sum(r.success for r in results), -sum(r.actions for r in results), -sum(r.fails for r in results)]
+
+    def _save_policy(self, group: list[int], results: list[Rollout], network: str) -> None:
         assert self.learner is not None
+        weights = self.learner.online if network == "online" else self.learner.target
         meta = {"kind": POLICY_KIND, "obs_dim": self.obs_dim, "n_actions": self.learner.n_actions,
                 "hidden": list(self.config.hidden), "obs_mode": self.config.obs_mode,
                 "kitchens": [self.names[i] for i in group], "round": self.round,
-                "eval": [r._asdict() for r in results], "config_digest": self.config.digest()}
+                "eval": [r._asdict() for r in results], "network": network, "config_digest": self.config.digest()}
         save_checkpoint(policy_path(self.run_dir, self.config, self.names[group[0]]),
-                        {"online": self.learner.online.state_dict()}, meta)
+                        {"online": weights.state_dict()}, meta)
 
     # -- resumable state -----------------------------------------------------------------------
 

@@ -70,7 +70,7 @@ def test_cli_defaults_are_the_tuned_settings_and_paper_flag_restores_algorithm_2
     import argparse
 
     from agent.cli import config_from_args, register
-    from agent.config import TUNED, TrainConfig
+    from agent.config import MULTITASK, TUNED, TrainConfig
 
     parser = argparse.ArgumentParser()
     register(parser.add_subparsers())
@@ -80,3 +80,6 @@ def test_cli_defaults_are_the_tuned_settings_and_paper_flag_restores_algorithm_2
     base = TrainConfig()
     assert all(getattr(paper, k) == getattr(base, k) for k in TUNED)
     assert config_from_args(parser.parse_args(["train", "--obs-mode", "paper"])).obs_mode == "paper"
+    multitask = config_from_args(parser.parse_args(["train", "--protocol", "multitask"]))
+    assert all(getattr(multitask, k) == v for k, v in {**TUNED, **MULTITASK}.items())
+    assert multitask.obs_mode == "goal" and tuned.hidden == base.hidden != multitask.hidden

@@ -158,3 +158,27 @@ def test_a_plateau_first_lowers_the_learning_rate_then_ends_the_phase(tmp_path):
     assert training["stopped_by"] == "plateau" and training["lr_drops"] == 1
     with pytest.raises(ValueError, match="plateau_lr_factor"):
         TrainConfig(plateau_lr_factor=1.5)
+
+
+@pytest.mark.parametrize("eval_target", [True, False])
+def test_eval_target_keeps_the_averaged_network_when_only_it_solves_the_task(tmp_path, monkeypatch, eval_target):
+    import agent.train as train_module
+    from agent.evaluate import Rollout
+
+    trainer = Trainer(replace(TINY, eval_target=eval_target), tmp_path / "run")
+    trainer.start()
+    trainer._fresh_phase(12)
+    learner = trainer.learner
+    with torch.no_grad():
+        for param in learner.target.parameters():
+            param.add_(1.0)  # the two networks now differ
+    solved, unsolved = Rollout(True, 3, 0, 1.0), Rollout(False, 25, 2, -2.0)
+    monkeypatch.setattr(train_module, "greedy_rollout",
+                        lambda env, policy, max_steps: solved if policy == learner.greedy_target else unsolved)
+    rows = [{}]
+    trainer._evaluate([0], {0: None}, rows)
+    state, meta = load_checkpoint(tmp_path / "run" / "checkpoints" / "policy-grab-apple.pt", kind="policy")
+    kept = learner.target if eval_target else learner.online
+    assert meta["network"] == ("target" if eval_target else "online")
+    assert all(torch.equal(state["online"][k], v) for k, v in kept.state_dict().items())
+    assert rows[0]["eval_actions"] == (3 if eval_target else 25)
