@@ -141,7 +141,8 @@ class Trainer:
                             "goals": k.goals, "optimal_actions": k.optimal_actions,
                             "stopped_by": k.stopped_by, "lr_drops": k.lr_drops,
                             "wall_clock_s": round(k.wall_clock_s, 3)} for k in self.kitchens]
-        doc["wall_clock_s"] = round(sum(k.wall_clock_s for k in self.kitchens), 3)
+        # A multitask phase's kitchens share one clock: count each phase once.
+        doc["wall_clock_s"] = round(sum(self.kitchens[group[0]].wall_clock_s for group in self.phases), 3)
         write_text_atomically(self.run_dir / EVAL, json.dumps(doc, indent=2) + "\n")
         from agent.plots import write_plots
 

@@ -182,3 +182,14 @@ def test_eval_target_keeps_the_averaged_network_when_only_it_solves_the_task(tmp
     assert meta["network"] == ("target" if eval_target else "online")
     assert all(torch.equal(state["online"][k], v) for k, v in kept.state_dict().items())
     assert rows[0]["eval_actions"] == (3 if eval_target else 25)
+
+
+def test_multitask_run_interleaves_kitchens_into_one_policy_and_counts_its_clock_once(tmp_path):
+    config = replace(TINY, kitchens=("grab-apple", "coffee-on"), protocol="multitask", obs_mode="goal", episodes=3)
+    doc = train(config, tmp_path / "run")
+    rows = (tmp_path / "run" / "metrics.csv").read_text().splitlines()[1:]
+    assert [row.split(",")[:2] for row in rows] == [[k, str(e)] for e in (1, 2, 3) for k in ("grab-apple", "coffee-on")]
+    assert sorted(p.name for p in (tmp_path / "run" / "checkpoints").glob("policy*.pt")) == ["policy.pt"]
+    clocks = {t["wall_clock_s"] for t in doc["training"]}
+    assert len(clocks) == 1 and doc["wall_clock_s"] == pytest.approx(clocks.pop(), abs=2e-3)
+    assert [k["name"] for k in doc["kitchens"]] == ["grab-apple", "coffee-on"]
