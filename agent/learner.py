@@ -15,31 +15,45 @@ from agent.replay_buffer import Batch
 from agent.targets import double_dqn_target
 
 
-def mlp(params: list[torch.Tensor], x: torch.Tensor) -> torch.Tensor:
+def first_weight(params: list[torch.Tensor], columns: torch.Tensor | None) -> torch.Tensor:
+    """Return the first layer's weight, restricted to the given input columns (all when None).
+
+    The observation is one-hot rows plus a position, so a kitchen's replay buffer leaves most of its
+    255-301 columns zero in every row (`Batch.columns` lists the rest, about 20-60). Products with those
+    columns are products with zero: dropping them gives the same Q-values, up to float summation
+    order, for a fraction of the largest matrix products of an update.
+    """
+    return params[0] if columns is None else params[0].index_select(1, columns)
+
+
+def mlp(params: list[torch.Tensor], x: torch.Tensor, columns: torch.Tensor | None = None) -> torch.Tensor:
     """Return the `QNetwork` forward pass from its parameter list ``[W1, b1, W2, b2, ...]``.
 
     Args:
         params: The parameters, as ``nn.Linear`` stores them.
-        x: ``[B, D]`` observations.
+        x: ``[B, D]`` observations, or ``[B, K]`` of them restricted to ``columns``.
+        columns: The input columns ``x`` holds (`Batch.columns`); None means all of them.
 
     Returns:
         ``[B, A]`` Q-values.
     """
     last = len(params) - 2
     for k in range(0, len(params), 2):
-        x = torch.addmm(params[k + 1], x, params[k].t())
+        weight = first_weight(params, columns) if k == 0 else params[k]
+        x = torch.addmm(params[k + 1], x, weight.t())
         if k < last:
             x = torch.relu(x)
     return x
 
 
-def forward_cache(params: list[torch.Tensor], x: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor],
-                                                                         list[torch.Tensor]]:
+def forward_cache(params: list[torch.Tensor], x: torch.Tensor, columns: torch.Tensor | None = None
+                  ) -> tuple[torch.Tensor, list[torch.Tensor], list[torch.Tensor]]:
     """Run the MLP forward and keep what backprop needs: each layer's input and pre-activation.
 
     Args:
         params: ``[W1, b1, W2, b2, ...]``, as ``nn.Linear`` stores them.
-        x: ``[N, D]`` observations.
+        x: ``[N, D]`` observations, or ``[N, K]`` of them restricted to ``columns``.
+        columns: The input columns ``x`` holds; None means all of them.
 
     Returns:
         ``[N, A]`` Q-values, the inputs of every layer, and the pre-activations of the hidden layers.
@@ -47,7 +61,8 @@ def forward_cache(params: list[torch.Tensor], x: torch.Tensor) -> tuple[torch.Te
     inputs, pre = [x], []
     last = len(params) - 2
     for k in range(0, len(params), 2):
-        z = torch.addmm(params[k + 1], x, params[k].t())  # [N, out]
+        weight = first_weight(params, columns) if k == 0 else params[k]
+        z = torch.addmm(params[k + 1], x, weight.t())  # [N, out]
         if k < last:
             pre.append(z)
             x = torch.relu(z)
@@ -58,8 +73,8 @@ def forward_cache(params: list[torch.Tensor], x: torch.Tensor) -> tuple[torch.Te
 
 
 def backward(params: list[torch.Tensor], q_values: torch.Tensor, inputs: list[torch.Tensor],
-             pre: list[torch.Tensor], actions: torch.Tensor, targets: torch.Tensor
-             ) -> tuple[torch.Tensor, list[torch.Tensor]]:
+             pre: list[torch.Tensor], actions: torch.Tensor, targets: torch.Tensor,
+             columns: torch.Tensor | None = None) -> tuple[torch.Tensor, list[torch.Tensor]]:
     """Return the TD loss of `td_loss` and its gradient for every parameter, by hand-written backprop.
 
     For a network this small the autograd engine's bookkeeping costs more than the arithmetic; a test
@@ -72,6 +87,7 @@ def backward(params: list[torch.Tensor], q_values: torch.Tensor, inputs: list[to
         pre: Hidden pre-activations from `forward_cache` (first ``B`` rows).
         actions: ``[B]`` int64 actions taken.
         targets: ``[B]`` targets.
+        columns: The input columns the forward pass used; the first layer's gradient is zero elsewhere.
 
     Returns:
         The scalar loss and one gradient per parameter, in ``params`` order.
@@ -88,6 +104,8 @@ def backward(params: list[torch.Tensor], q_values: torch.Tensor, inputs: list[to
         if k:
             delta = (delta @ params[2 * k]) * (pre[k - 1][:rows] > 0)
     grads.reverse()
+    if columns is not None:
+        grads[0] = torch.zeros_like(params[0]).index_copy_(1, columns, grads[0])
     return loss, grads
 
 
@@ -105,6 +123,25 @@ def mse_gradients(params: list[torch.Tensor], obs: torch.Tensor, actions: torch.
         The scalar loss and one gradient per parameter.
     """
     return backward(params, *forward_cache(params, obs), actions, targets)
+
+
+def argmax_q(arrays: list[np.ndarray], obs: np.ndarray) -> int:
+    """Return the greedy action of one observation, from the parameters as numpy arrays.
+
+    Args:
+        arrays: ``[W1, b1, W2, b2, ...]`` as numpy views of the parameters.
+        obs: ``[obs_dim]`` observation.
+
+    Returns:
+        argmax_a Q(obs, a) (ties go to the lowest index).
+    """
+    x = obs
+    last = len(arrays) - 2
+    for k in range(0, len(arrays), 2):
+        x = arrays[k] @ x + arrays[k + 1]
+        if k < last:
+            x = np.maximum(x, 0.0)
+    return int(np.argmax(x))
 
 
 class DoubleDQN:
@@ -128,9 +165,12 @@ class DoubleDQN:
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, amsgrad=True, fused=True)
         self._online_params = list(self.online.parameters())
         self._target_params = list(self.target.parameters())
+        # numpy views of the same memory, for one observation at a time: numpy's per-call cost is a
+        # fraction of torch's dispatch, which dominates a 1-row forward pass.
+        self._online_arrays = [p.detach().numpy() for p in self._online_params]
+        self._target_arrays = [p.detach().numpy() for p in self._target_params]
         self._adam: tuple[list[torch.Tensor], ...] | None = None
 
-    @torch.inference_mode()
     def greedy(self, obs: np.ndarray) -> int:
         """Return argmax_a Q_online(obs, a).
 
@@ -140,9 +180,8 @@ class DoubleDQN:
         Returns:
             The action index (ties go to the lowest index).
         """
-        return int(mlp(self._online_params, torch.from_numpy(obs).unsqueeze(0)).argmax())
+        return argmax_q(self._online_arrays, obs)
 
-    @torch.inference_mode()
     def greedy_target(self, obs: np.ndarray) -> int:
         """Return argmax_a Q_target(obs, a), the greedy policy of the averaged weights.
 
@@ -152,7 +191,7 @@ class DoubleDQN:
         Returns:
             The action index (ties go to the lowest index).
         """
-        return int(mlp(self._target_params, torch.from_numpy(obs).unsqueeze(0)).argmax())
+        return argmax_q(self._target_arrays, obs)
 
     def act(self, obs: np.ndarray, eps: float, rng: np.random.Generator) -> int:
         """Return an epsilon-greedy action.
@@ -182,12 +221,16 @@ class DoubleDQN:
             rows = len(batch.obs)
             # One online pass over [obs; next_obs] serves both the loss and the Double-DQN argmax; plain
             # tensor calls skip nn.Module.__call__, whose hooks cost more than the math here.
-            q_all, inputs, pre = forward_cache(self._online_params, torch.cat((batch.obs, batch.next_obs)))
-            next_q_target = mlp(self._target_params, batch.next_obs)  # [B, A]
+            both = torch.cat((batch.obs, batch.next_obs))
+            columns = batch.columns
+            if columns is not None:
+                both = both.index_select(1, columns)
+            q_all, inputs, pre = forward_cache(self._online_params, both, columns)
+            next_q_target = mlp(self._target_params, both[rows:], columns)  # [B, A]
             discounts = torch.pow(self.config.gamma, batch.horizons) if self.config.n_step > 1 else self.config.gamma
             targets = double_dqn_target(batch.rewards, q_all[rows:], next_q_target, batch.terminated,
                                         discounts)  # [B]
-            loss, grads = backward(self._online_params, q_all, inputs, pre, batch.actions, targets)
+            loss, grads = backward(self._online_params, q_all, inputs, pre, batch.actions, targets, columns)
             self._adam_step(grads)
         with torch.no_grad():
             # target <- target + tau (online - target), all parameters in one foreach kernel.

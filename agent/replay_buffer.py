@@ -20,6 +20,8 @@ class Batch(NamedTuple):
         truncated: ``[B]`` float32, 1 where the step limit cut the episode (it still bootstraps).
         horizons: ``[B]`` float32, the env steps the transition spans (1, or up to n for n-step returns):
             ``rewards`` is their discounted sum and ``next_obs`` the observation after the last of them.
+        columns: ``[K]`` int64, the observation columns that have ever been non-zero in the buffer (every
+            other column is zero in every row), or None: all columns may be non-zero.
     """
 
     obs: torch.Tensor
@@ -29,6 +31,7 @@ class Batch(NamedTuple):
     terminated: torch.Tensor
     truncated: torch.Tensor
     horizons: torch.Tensor
+    columns: torch.Tensor | None = None
 
 
 class ReplayBuffer:
@@ -54,6 +57,9 @@ class ReplayBuffer:
         self.terminated = np.zeros(capacity, dtype=np.float32)
         self.truncated = np.zeros(capacity, dtype=np.float32)
         self.horizons = np.ones(capacity, dtype=np.float32)
+        # Observation columns ever non-zero: one-hot rows leave most of them zero in every transition.
+        self.active = np.zeros(obs_dim, dtype=bool)
+        self._columns: torch.Tensor | None = None
         self._views = {name: torch.from_numpy(getattr(self, name)) for name in self.FIELDS}
         self.pos = 0
         self.size = 0
@@ -82,6 +88,10 @@ class ReplayBuffer:
         self.terminated[i] = terminated
         self.truncated[i] = truncated
         self.horizons[i] = horizon
+        seen = (obs != 0) | (next_obs != 0)
+        if (seen & ~self.active).any():
+            self.active |= seen
+            self._columns = None
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 
@@ -97,12 +107,15 @@ class ReplayBuffer:
         """
         index = torch.from_numpy(rng.integers(0, self.size, batch_size))
         views = self._views
-        return Batch(*(views[name].index_select(0, index) for name in self.FIELDS))
+        if self._columns is None:
+            self._columns = torch.from_numpy(np.flatnonzero(self.active))
+        return Batch(*(views[name].index_select(0, index) for name in self.FIELDS), self._columns)
 
     def state_dict(self) -> dict[str, torch.Tensor]:
         """Return the filled part of the buffer as tensors, plus its write position."""
         state = {name: self._views[name][: self.size].clone() for name in self.FIELDS}
         state["pos"] = torch.tensor(self.pos)
+        state["active"] = torch.from_numpy(self.active.copy())
         return state
 
     def load_state_dict(self, state: dict[str, torch.Tensor]) -> None:
@@ -124,5 +137,9 @@ class ReplayBuffer:
             self._views[name][:size] = state[name]
         self.size = size
         self.pos = int(state["pos"])
+        if "active" not in state or tuple(state["active"].shape) != (self.obs_dim,):
+            raise ValueError("replay buffer has no column mask of the observation's length")
+        self.active = state["active"].numpy().astype(bool)
+        self._columns = None
         if not 0 <= self.pos < self.capacity:
             raise ValueError(f"replay buffer position {self.pos} is outside capacity {self.capacity}")

@@ -68,3 +68,47 @@ def test_direct_adam_steps_equal_the_optimizers_own():
             torch._foreach_lerp_(reference._target_params, reference._online_params, config.tau)
     for a, b in zip(ours.online.parameters(), reference.online.parameters(), strict=True):
         assert torch.equal(a, b)
+
+
+def test_numpy_greedy_matches_the_network_and_follows_its_updates():
+    import numpy as np
+
+    from agent.config import TrainConfig
+    from agent.learner import DoubleDQN
+    from agent.replay_buffer import Batch
+
+    torch.manual_seed(3)
+    learner = DoubleDQN(30, 5, TrainConfig())
+    obs = torch.randn(40, 30)
+    batch = Batch(obs[:8], torch.randint(5, (8,)), torch.randn(8), obs[8:16], torch.zeros(8), torch.zeros(8),
+                  torch.ones(8))
+    for _ in range(2):  # before and after a gradient step, which changes the weights in place
+        with torch.no_grad():
+            expected = learner.online(obs).argmax(1).tolist()
+        assert [learner.greedy(np.ascontiguousarray(o.numpy())) for o in obs] == expected
+        learner.update(batch)
+
+
+def test_an_update_restricted_to_the_non_zero_columns_equals_the_full_one():
+    from agent.config import TrainConfig
+    from agent.learner import DoubleDQN
+    from agent.replay_buffer import Batch
+
+    torch.manual_seed(4)
+    full, restricted = DoubleDQN(40, 6, TrainConfig()), DoubleDQN(40, 6, TrainConfig())
+    restricted.online.load_state_dict(full.online.state_dict())
+    restricted.target.load_state_dict(full.target.state_dict())
+    columns = torch.tensor([0, 3, 7, 8, 21, 39])
+    obs, next_obs = torch.zeros(16, 40), torch.zeros(16, 40)
+    obs[:, columns], next_obs[:, columns] = torch.rand(16, 6).round(), torch.rand(16, 6).round()
+    fields = (obs, torch.randint(6, (16,)), torch.randn(16), next_obs, torch.zeros(16), torch.zeros(16), torch.ones(16))
+    before = full.online.layers[0].weight.detach().clone()
+    for _ in range(3):
+        full.update(Batch(*fields))
+        restricted.update(Batch(*fields, columns))
+    for a, b in zip(full.online.parameters(), restricted.online.parameters(), strict=True):
+        assert torch.allclose(a, b, atol=1e-6)
+    after = restricted.online.layers[0].weight.detach()
+    inactive = [c for c in range(40) if c not in columns.tolist()]
+    assert not torch.equal(after[:, columns], before[:, columns])  # the step did move the weights
+    assert torch.equal(after[:, inactive], before[:, inactive])  # and left the always-zero columns alone

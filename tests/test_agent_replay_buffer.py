@@ -57,3 +57,17 @@ def test_state_dict_round_trip():
     assert (other.pos, other.size) == (buffer.pos, buffer.size)
     for name in ReplayBuffer.FIELDS:
         assert np.array_equal(getattr(other, name), getattr(buffer, name))
+
+
+def test_batches_name_the_columns_ever_non_zero_and_the_state_keeps_them():
+    buffer = ReplayBuffer(4, 6)
+    obs, next_obs = np.zeros(6, np.float32), np.zeros(6, np.float32)
+    obs[1], next_obs[4] = 1.0, 0.5
+    buffer.add(obs, 0, 0.0, next_obs, False, False)
+    assert buffer.sample(2, np.random.default_rng(0)).columns.tolist() == [1, 4]
+    for _ in range(4):  # overwriting every transition still keeps the columns once seen
+        buffer.add(np.zeros(6, np.float32), 0, 0.0, np.eye(6, dtype=np.float32)[2], False, False)
+    assert buffer.sample(2, np.random.default_rng(0)).columns.tolist() == [1, 2, 4]
+    restored = ReplayBuffer(4, 6)
+    restored.load_state_dict(buffer.state_dict())
+    assert restored.sample(2, np.random.default_rng(0)).columns.tolist() == [1, 2, 4]
