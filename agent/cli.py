@@ -45,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plateau", type=int, default=None,
                    help="also stop a kitchen whose best greedy result succeeds and has not improved for this many "
                         "evaluations (default 300, multitask 200; --paper: 0, off)")
+    p.add_argument("--restarts", type=int, default=None,
+                   help="fresh networks a kitchen may start after a plateau above the optimum, keeping the best "
+                        "policy (default 1, multitask 0; --paper: 0)")
     p.add_argument("--out", default=None, help="run directory to create (default runs/<protocol>-seed<S>-<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue an interrupted run from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -96,7 +99,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     obs_mode = args.obs_mode or ("goal" if protocol == "multitask" else values.get("obs_mode", "paper"))
     values.update({"kitchens": parse_kitchens(args.kitchens), "protocol": protocol, "obs_mode": obs_mode,
                    "until_optimal": True if args.until_optimal is None else args.until_optimal})
-    for name in ("episodes", "seed", "patience", "plateau", "train_start"):
+    for name in ("episodes", "seed", "patience", "plateau", "restarts", "train_start"):
         if getattr(args, name) is not None:
             values[name] = getattr(args, name)
     return TrainConfig(**values)
@@ -108,8 +111,9 @@ def train_command(args: argparse.Namespace) -> int:
 
     started = time.perf_counter()
     if args.resume is not None:
-        given = [f"--{n.replace('_', '-')}" for n in ("kitchens", "protocol", "episodes", "seed", "obs_mode",
-                                                       "train_start", "until_optimal", "patience", "plateau", "out")
+        names = ("kitchens", "protocol", "episodes", "seed", "obs_mode", "train_start", "until_optimal", "patience",
+                 "plateau", "restarts", "out")
+        given = [f"--{n.replace('_', '-')}" for n in names
                  if getattr(args, n) is not None] + (["--paper"] if args.paper else [])
         if given:
             raise ValueError(f"--resume takes the run's settings from its config.json; drop {', '.join(given)}")

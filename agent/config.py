@@ -108,6 +108,12 @@ class TrainConfig:
     of its kitchens and has not strictly improved (more kitchens solved, fewer actions, fewer fails) for
     this many evaluations; the best policy is the one kept. 0 turns the plateau stop off."""
 
+    restarts: int = 0
+    """Under ``until_optimal``, how many times a phase that plateaus above the optimum starts again with
+    a fresh network, replay buffer and epsilon schedule (seeded from the run's seed, the phase and the
+    attempt). The best policy is kept across attempts, and each attempt must beat it within
+    ``plateau`` evaluations; ``episodes`` caps each attempt."""
+
     plateau_lr_drops: int = 0
     """How many times a plateau first multiplies the learning rate by ``plateau_lr_factor`` and trains on
     (reduce-on-plateau) before it ends the phase. 0: a plateau ends the phase at once."""
@@ -149,8 +155,9 @@ class TrainConfig:
                      "checkpoint_interval", "n_step"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
-        if self.plateau < 0 or self.step_cost < 0 or self.plateau_lr_drops < 0:
-            raise ValueError("plateau, plateau_lr_drops and step_cost must not be negative")
+        for name in ("plateau", "plateau_lr_drops", "restarts", "step_cost"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name}: must not be negative, got {getattr(self, name)}")
         if not 0 < self.plateau_lr_factor < 1:
             raise ValueError(f"plateau_lr_factor: must lie in (0, 1), got {self.plateau_lr_factor}")
         if self.learning_starts < self.batch_size:
@@ -207,6 +214,7 @@ TUNED: dict[str, Any] = {
     "plateau": 300,
     "subgoal_starts": True,
     "eval_target": True,
+    "restarts": 1,
 }
 """The command line's defaults where they deviate from Algorithm 2 (`TrainConfig`'s own defaults).
 
@@ -218,10 +226,12 @@ MULTITASK: dict[str, Any] = {
     "buffer_size": 50_000,
     "eps_decay": 150_000.0,
     "plateau": 200,
+    "restarts": 0,
 }
 """On top of `TUNED`, the command line's defaults for ``--protocol multitask``: one network for five
 kitchens gets twice the width, five times the replay and five times the exploration schedule (a
-round plays five episodes), so that each kitchen sees what it would see in its own phase."""
+round plays five episodes), so that each kitchen sees what it would see in its own phase; no
+restarts, since one multitask attempt costs several minutes."""
 
 
 def epsilon(config: TrainConfig, t: int) -> float:

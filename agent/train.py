@@ -62,6 +62,7 @@ class KitchenProgress:
         episodes_to_optimal: Episodes played when the final run of optimal evaluations began, if one did.
         wall_clock_s: Seconds spent training its phase (per-kitchen protocol; shared in multitask).
         stopped_by: Why its phase ended: ``optimal``, ``plateau`` or ``episodes`` (the cap N).
+        restarts: Fresh networks its phase started after a plateau above the optimum (``restarts``).
         lr_drops: Plateaus that reduced the learning rate instead of ending the phase.
     """
 
@@ -74,6 +75,7 @@ class KitchenProgress:
     episodes_to_optimal: int | None = None
     wall_clock_s: float = 0.0
     stopped_by: str = ""
+    restarts: int = 0
     lr_drops: int = 0
 
 
@@ -106,6 +108,7 @@ class Trainer:
         self.best: list[float] | None = None
         self.since_best = 0
         self.lr_drops = 0
+        self.attempt = 0
         self.rows = 0
         self.kitchens: list[KitchenProgress] = []
         self.rng = np.random.default_rng()
@@ -139,7 +142,7 @@ class Trainer:
         doc = evaluate_run(self.run_dir, episodes=False)
         doc["training"] = [{"name": k.name, "episodes": k.episodes, "episodes_to_optimal": k.episodes_to_optimal,
                             "goals": k.goals, "optimal_actions": k.optimal_actions,
-                            "stopped_by": k.stopped_by, "lr_drops": k.lr_drops,
+                            "stopped_by": k.stopped_by, "restarts": k.restarts, "lr_drops": k.lr_drops,
                             "wall_clock_s": round(k.wall_clock_s, 3)} for k in self.kitchens]
         # A multitask phase's kitchens share one clock: count each phase once.
         doc["wall_clock_s"] = round(sum(self.kitchens[group[0]].wall_clock_s for group in self.phases), 3)
@@ -168,6 +171,13 @@ class Trainer:
                 self.round += 1
                 if self.round % config.eval_interval == 0 or self.round == config.episodes:
                     stop = self._evaluate(group, envs, rows)
+                    if stop and self.kitchens[group[0]].stopped_by == "plateau" and self.attempt < config.restarts:
+                        # Stuck above the optimum: a fresh network (its own seed) gets to beat the best kept.
+                        self.attempt += 1
+                        for i in group:
+                            self.kitchens[i].restarts = self.attempt
+                        self._fresh_phase(self.learner.n_actions, keep_best=True)
+                        stop = False
                 for row in rows:
                     metrics.write(",".join(str(row[f]) for f in METRIC_FIELDS) + "\n")
                 self.rows += len(rows)
@@ -187,14 +197,18 @@ class Trainer:
         self._add_time(group, clock)
         self.phase += 1
         self.round = 0
+        self.attempt = 0
         self.learner = None
         self.buffer = None
         self._save_state()
 
-    def _fresh_phase(self, n_actions: int) -> None:
+    def _fresh_phase(self, n_actions: int, *, keep_best: bool = False) -> None:
+        """Start the phase's network, buffer and schedule afresh; a restart keeps the best result so far."""
         group = self.phases[self.phase]
         name = "multitask" if len(group) > 1 else self.names[group[0]]
-        seq = np.random.SeedSequence([self.config.seed, zlib.crc32(name.encode())])
+        # A restart's attempt number joins the seed; the first attempt keeps the seed it always had.
+        entropy = [self.config.seed, zlib.crc32(name.encode())] + [self.attempt] * (self.attempt > 0)
+        seq = np.random.SeedSequence(entropy)
         torch.manual_seed(int(seq.generate_state(1)[0]))
         self.rng = np.random.default_rng(seq)
         self.learner = DoubleDQN(self.obs_dim, n_actions, self.config)
@@ -202,9 +216,11 @@ class Trainer:
         self.t = 0
         self.streak = 0
         self.streak_start = 0
-        self.best = None
+        if not keep_best:
+            self.best = None
         self.since_best = 0
         self.lr_drops = 0
+        self.round = 0
 
     def _add_time(self, group: list[int], since: float) -> None:
         for i in group:
@@ -343,7 +359,7 @@ class Trainer:
             state["buffer"] = self.buffer.state_dict()
         meta = {"kind": STATE_KIND, "config_digest": self.config.digest(), "phase": self.phase, "round": self.round,
                 "t": self.t, "streak": self.streak, "streak_start": self.streak_start, "best": self.best,
-                "since_best": self.since_best, "lr_drops": self.lr_drops, "rows": self.rows,
+                "since_best": self.since_best, "lr_drops": self.lr_drops, "attempt": self.attempt, "rows": self.rows,
                 "kitchens": [asdict(k) for k in self.kitchens],
                 "rng": self.rng.bit_generator.state, "n_actions": self.learner.n_actions if self.learner else None}
         save_checkpoint(self.run_dir / STATE, state, meta)
@@ -365,6 +381,7 @@ class Trainer:
             self.rows = meta["rows"]
             self.since_best = meta.get("since_best", 0)
             self.lr_drops = meta.get("lr_drops", 0)
+            self.attempt = meta.get("attempt", 0)
             self.kitchens = [KitchenProgress(**k) for k in meta["kitchens"]]
             self.rng = np.random.default_rng()
             self.rng.bit_generator.state = meta["rng"]

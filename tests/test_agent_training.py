@@ -193,3 +193,20 @@ def test_multitask_run_interleaves_kitchens_into_one_policy_and_counts_its_clock
     clocks = {t["wall_clock_s"] for t in doc["training"]}
     assert len(clocks) == 1 and doc["wall_clock_s"] == pytest.approx(clocks.pop(), abs=2e-3)
     assert [k["name"] for k in doc["kitchens"]] == ["grab-apple", "coffee-on"]
+
+
+def test_a_restart_trains_a_fresh_network_after_a_plateau_and_keeps_the_best_policy(tmp_path):
+    from agent.config import TUNED
+
+    # As in the plateau test, a patience it cannot reach: the phase plateaus, restarts once, plateaus again.
+    base = {**TUNED, "kitchens": ("grab-apple",), "episodes": 200, "until_optimal": True, "patience": 10_000,
+            "plateau": 3}
+    once = train(TrainConfig(**base), tmp_path / "once")["training"][0]
+    doc = train(TrainConfig(**base, restarts=1), tmp_path / "twice")
+    (training,) = doc["training"]
+    assert training["restarts"] == 1 and training["stopped_by"] == "plateau"
+    assert training["episodes"] > once["episodes"]
+    rows = (tmp_path / "twice" / "metrics.csv").read_text().splitlines()[1:]
+    first = (tmp_path / "once" / "metrics.csv").read_text().splitlines()[1:]
+    assert rows[: len(first)] == first  # the first attempt is the run without restarts
+    assert doc["kitchens"][0]["success"]
