@@ -198,8 +198,14 @@ class TrainConfig:
         return cls(**values)
 
     def digest(self) -> str:
-        """Return a short hash of the config, which checkpoints carry to detect a mismatched run."""
-        text = json.dumps(self.to_json(), sort_keys=True)
+        """Return a short hash of the config, which checkpoints carry to detect a mismatched run.
+
+        Only the fields that differ from `TrainConfig`'s defaults are hashed, so a field added later
+        (whose default keeps the old behaviour) leaves the runs written before it loadable.
+        """
+        defaults = TrainConfig().to_json()
+        changed = {key: value for key, value in self.to_json().items() if defaults.get(key) != value}
+        text = json.dumps(changed, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 

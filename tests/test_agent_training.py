@@ -210,3 +210,12 @@ def test_a_restart_trains_a_fresh_network_after_a_plateau_and_keeps_the_best_pol
     first = (tmp_path / "once" / "metrics.csv").read_text().splitlines()[1:]
     assert rows[: len(first)] == first  # the first attempt is the run without restarts
     assert doc["kitchens"][0]["success"]
+
+
+def test_config_digest_ignores_fields_at_their_defaults_and_sees_every_change():
+    config = replace(TINY, seed=5)
+    doc = config.to_json()
+    del doc["restarts"]  # as in a config.json written before the field existed
+    assert TrainConfig.from_json(doc).digest() == config.digest()
+    assert replace(config, restarts=1).digest() != config.digest()
+    assert replace(config, seed=6).digest() != config.digest()
