@@ -111,8 +111,8 @@ class TrainConfig:
     restarts: int = 0
     """Under ``until_optimal``, how many times a phase that plateaus above the optimum starts again with
     a fresh network, replay buffer and epsilon schedule (seeded from the run's seed, the phase and the
-    attempt). The best policy is kept across attempts, and each attempt must beat it within
-    ``plateau`` evaluations; ``episodes`` caps each attempt."""
+    attempt). The best policy is kept across attempts; each attempt has its own plateau window and
+    ``episodes`` cap."""
 
     plateau_lr_drops: int = 0
     """How many times a plateau first multiplies the learning rate by ``plateau_lr_factor`` and trains on

@@ -105,7 +105,8 @@ class Trainer:
         self.t = 0
         self.streak = 0
         self.streak_start = 0
-        self.best: list[float] | None = None
+        self.best: list[float] | None = None  # this attempt's best evaluation, for the plateau stop
+        self.kept: list[float] | None = None  # the saved policy's evaluation, over all attempts
         self.since_best = 0
         self.lr_drops = 0
         self.attempt = 0
@@ -203,7 +204,7 @@ class Trainer:
         self._save_state()
 
     def _fresh_phase(self, n_actions: int, *, keep_best: bool = False) -> None:
-        """Start the phase's network, buffer and schedule afresh; a restart keeps the best result so far."""
+        """Start the phase's network, buffer and schedule afresh; a restart keeps the saved policy's score."""
         group = self.phases[self.phase]
         name = "multitask" if len(group) > 1 else self.names[group[0]]
         # A restart's attempt number joins the seed; the first attempt keeps the seed it always had.
@@ -216,8 +217,9 @@ class Trainer:
         self.t = 0
         self.streak = 0
         self.streak_start = 0
+        self.best = None
         if not keep_best:
-            self.best = None
+            self.kept = None
         self.since_best = 0
         self.lr_drops = 0
         self.round = 0
@@ -300,7 +302,7 @@ class Trainer:
         optimal = all(is_optimal(r, self.kitchens[i].optimal_actions) for i, r in zip(group, results, strict=True))
         if optimal:
             if self.streak == 0:
-                self.streak_start = self.round
+                self.streak_start = self.kitchens[group[0]].episodes
             self.streak += 1
         else:
             self.streak = 0
@@ -310,6 +312,8 @@ class Trainer:
             self.since_best += 1
         if self.best is None or score >= self.best:
             self.best = score
+        if self.kept is None or score >= self.kept:
+            self.kept = score
             self._save_policy(group, results, network)
         if optimal:
             for i in group:
@@ -359,7 +363,8 @@ class Trainer:
             state["buffer"] = self.buffer.state_dict()
         meta = {"kind": STATE_KIND, "config_digest": self.config.digest(), "phase": self.phase, "round": self.round,
                 "t": self.t, "streak": self.streak, "streak_start": self.streak_start, "best": self.best,
-                "since_best": self.since_best, "lr_drops": self.lr_drops, "attempt": self.attempt, "rows": self.rows,
+                "kept": self.kept, "since_best": self.since_best, "lr_drops": self.lr_drops, "attempt": self.attempt,
+                "rows": self.rows,
                 "kitchens": [asdict(k) for k in self.kitchens],
                 "rng": self.rng.bit_generator.state, "n_actions": self.learner.n_actions if self.learner else None}
         save_checkpoint(self.run_dir / STATE, state, meta)
@@ -378,6 +383,7 @@ class Trainer:
         try:
             self.phase, self.round, self.t = meta["phase"], meta["round"], meta["t"]
             self.streak, self.streak_start, self.best = meta["streak"], meta["streak_start"], meta["best"]
+            self.kept = meta.get("kept", self.best)
             self.rows = meta["rows"]
             self.since_best = meta.get("since_best", 0)
             self.lr_drops = meta.get("lr_drops", 0)

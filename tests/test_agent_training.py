@@ -121,7 +121,7 @@ def test_plateau_stop_ends_a_solved_phase_that_stops_improving(tmp_path):
     # A patience it cannot reach leaves the plateau stop: 3 evaluations after the first success that
     # the rest did not beat (here 4 actions, one above optimal), keeping that best policy.
     config = TrainConfig(**{**TUNED, "kitchens": ("grab-apple",), "episodes": 200, "until_optimal": True,
-                            "patience": 10_000, "plateau": 3})
+                            "patience": 10_000, "plateau": 3, "restarts": 0})
     doc = train(config, tmp_path / "run")
     (training,) = doc["training"]
     assert training["stopped_by"] == "plateau" and training["episodes"] < 200
@@ -201,8 +201,8 @@ def test_a_restart_trains_a_fresh_network_after_a_plateau_and_keeps_the_best_pol
     # As in the plateau test, a patience it cannot reach: the phase plateaus, restarts once, plateaus again.
     base = {**TUNED, "kitchens": ("grab-apple",), "episodes": 200, "until_optimal": True, "patience": 10_000,
             "plateau": 3}
-    once = train(TrainConfig(**base), tmp_path / "once")["training"][0]
-    doc = train(TrainConfig(**base, restarts=1), tmp_path / "twice")
+    once = train(TrainConfig(**{**base, "restarts": 0}), tmp_path / "once")["training"][0]
+    doc = train(TrainConfig(**{**base, "restarts": 1}), tmp_path / "twice")
     (training,) = doc["training"]
     assert training["restarts"] == 1 and training["stopped_by"] == "plateau"
     assert training["episodes"] > once["episodes"]
