@@ -47,7 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "evaluations (default 300, multitask 200; --paper: 0, off)")
     p.add_argument("--restarts", type=int, default=None,
                    help="fresh networks a kitchen may start after a plateau above the optimum, keeping the best "
-                        "policy (default 1, multitask 0; --paper: 0)")
+                        "policy (default 2, multitask 0; --paper: 0)")
     p.add_argument("--out", default=None, help="run directory to create (default runs/<protocol>-seed<S>-<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue an interrupted run from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")

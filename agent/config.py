@@ -220,7 +220,7 @@ TUNED: dict[str, Any] = {
     "plateau": 300,
     "subgoal_starts": True,
     "eval_target": True,
-    "restarts": 1,
+    "restarts": 2,
 }
 """The command line's defaults where they deviate from Algorithm 2 (`TrainConfig`'s own defaults).
 
