@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"optimal evaluations in a row (default {defaults.patience})")
     p.add_argument("--plateau", type=int, default=None,
                    help="also stop a kitchen whose best greedy result succeeds and has not improved for this many "
-                        "evaluations (default 300, multitask 200; --paper: 0, off)")
+                        "evaluations (default 300, multitask 1000; --paper: 0, off)")
     p.add_argument("--restarts", type=int, default=None,
                    help="fresh networks a kitchen may start after a plateau above the optimum, keeping the best "
                         "policy (default 2, multitask 0; --paper: 0)")

@@ -231,13 +231,16 @@ MULTITASK: dict[str, Any] = {
     "hidden": (128, 128),
     "buffer_size": 50_000,
     "eps_decay": 150_000.0,
-    "plateau": 200,
+    "plateau": 1000,
     "restarts": 0,
 }
 """On top of `TUNED`, the command line's defaults for ``--protocol multitask``: one network for five
 kitchens gets twice the width, five times the replay and five times the exploration schedule (a
-round plays five episodes), so that each kitchen sees what it would see in its own phase; no
-restarts, since one multitask attempt costs several minutes."""
+round plays five episodes), so that each kitchen sees what it would see in its own phase. The
+plateau window is 1000 rounds: all five kitchens must be optimal at one evaluation, which takes
+more evaluations to happen than one kitchen does (seeds 1 and 2 got there at rounds 616 and 919,
+after best-so-far results that a 200-round window had stopped at). No restarts: an attempt costs
+several minutes and two restarts on seed 0 did not help."""
 
 
 def epsilon(config: TrainConfig, t: int) -> float:
