@@ -428,7 +428,9 @@ class KitchenEnv(gymnasium.Env):
         }
 
     def _observe(self, percept: Percept) -> np.ndarray:
-        key = self._state_key()
+        # The token stands for the pose, the doors, the held object and the bodies in view; with the
+        # switches and the sub-goal that is everything an observation shows.
+        key = (percept.token, self.world.switches, self.subgoal)
         if self.cache:
             hit = self._obs.get(key)
             if hit is not None:

@@ -7,8 +7,9 @@ before anything else. Sampling several points means a partly hidden object still
 
 from __future__ import annotations
 
+import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -41,26 +42,34 @@ class Percept:
     Attributes:
         visible: Visible objects, sorted by id.
         reachable: Ids of visible objects within reach, sorted.
+        token: Set by a caching world: equal tokens mean the same pose, doors, held object and movable
+            bodies in view, so anything derived from the percept and the switches can be cached under
+            it. -1 when uncached.
     """
 
     visible: tuple[Sighting, ...]
     reachable: tuple[str, ...]
+    token: int = field(default=-1, compare=False)
+
+
+#: The centre, then the eight corner directions.
+_SAMPLE_SIGNS = np.array([[0, 0, 0]] + [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
+                         dtype=float)
 
 
 def sample_points(aabb_min: np.ndarray, aabb_max: np.ndarray) -> np.ndarray:
-    """Return 9 points inside a box: its centre and 8 points towards its corners.
+    """Return 9 points inside a box, or inside each of a stack of boxes: the centre and 8 towards the corners.
 
     Args:
-        aabb_min: Lower corner (3,).
-        aabb_max: Upper corner (3,).
+        aabb_min: Lower corner (3,), or corners (M, 3).
+        aabb_max: Upper corner (3,), or corners (M, 3).
 
     Returns:
-        Points, shape (9, 3).
+        Points, shape (9, 3), or (M, 9, 3).
     """
     centre = (aabb_min + aabb_max) / 2
     half = (aabb_max - aabb_min) / 2 * SAMPLE_SPREAD
-    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
-    return np.vstack([centre, centre + signs * half])
+    return centre[..., None, :] + _SAMPLE_SIGNS * half[..., None, :]
 
 
 @dataclass(frozen=True)
@@ -93,6 +102,13 @@ class Camera:
         c, s = math.cos(math.radians(self.pitch_deg)), math.sin(math.radians(self.pitch_deg))
         return (np.array([fx * c, fy * c, -s]), np.array([-fy, fx, 0.0]), np.array([fx * s, fy * s, c]))
 
+    def sees_only_ahead(self) -> bool:
+        """Return whether every direction in the field of view has a positive component along the heading."""
+        half = math.radians(self.fov_deg) / 2
+        pitch = math.radians(self.pitch_deg)
+        # The square frustum's steepest directions lean by the half-angle off the pitched axis.
+        return math.cos(pitch) - math.tan(half) * abs(math.sin(pitch)) > 0
+
     def in_view(self, eye: np.ndarray, heading: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return which points lie in the field of view and range, and their distances.
 
@@ -104,14 +120,22 @@ class Camera:
         Returns:
             A boolean mask (N,) and the distances (N,).
         """
-        forward_axis, left_axis, up_axis = self.axes(heading)
         d = points - eye
-        forward = d @ forward_axis
+        # One product gives the forward, left and up coordinates of every point.
+        forward, left, up = (d @ self._frames[heading]).T
         dist = np.sqrt(np.einsum("ij,ij->i", d, d))
-        limit = forward * math.tan(math.radians(self.fov_deg) / 2)
-        mask = (forward > 1e-6) & (np.abs(d @ left_axis) <= limit) & (np.abs(d @ up_axis) <= limit)
-        mask &= dist <= self.visibility_distance
+        limit = forward * self._tan_half
+        mask = (forward > 1e-6) & (np.abs(left) <= limit) & (np.abs(up) <= limit) & (dist <= self.visibility_distance)
         return mask, dist
+
+    @functools.cached_property
+    def _frames(self) -> tuple[np.ndarray, ...]:
+        """Per heading, the (3, 3) matrix whose columns are the forward, left and up axes."""
+        return tuple(np.column_stack(self.axes(h)) for h in range(len(HEADING_VECTORS)))
+
+    @functools.cached_property
+    def _tan_half(self) -> float:
+        return math.tan(math.radians(self.fov_deg) / 2)
 
     def angle_to(self, eye: np.ndarray, heading: int, point: np.ndarray) -> float:
         """Return the angle between the view direction and the direction to a point.

@@ -4,11 +4,15 @@ Every answer comes from PyBullet geometry queries against the kitchen's URDFs: c
 for collisions and door swings, `rayTestBatch` for visibility, joint states for doors, and a short
 fixed-step simulation for dropped objects. Answers are cached per grid cell, heading and
 *geometry signature* (door angles, object positions, the held object), so a repeated question costs
-a dictionary look-up, and a changed world never sees a stale answer.
+a dictionary look-up, and a changed world never sees a stale answer. Behind that sits a second
+cache keyed only by what can matter to the answer: the doors, the held object and the movable
+bodies whose boxes meet the query's region (`kitchen_sim.regions`). A world that differs only by
+an object moved elsewhere asks PyBullet nothing new.
 """
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -25,6 +29,7 @@ from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION, OPEN_ANGLE, grid_po
 from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
 from kitchen_sim.paths import assets_dir
+from kitchen_sim.regions import Box, box_around, overlapping, shifted, view_box
 from kitchen_sim.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
 from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
 
@@ -35,10 +40,14 @@ DROP_AHEAD = 0.45
 """Metres in front of the robot's centre where a dropped object is released."""
 SETTLE_STEPS = 24
 SETTLE_DT = 1.0 / 120.0
+DROP_REGION = 0.5
+"""Half-side in metres of the column around a release point that a drop can touch while it settles."""
 SWING_STEPS = 9
 """Intermediate door angles checked when a door swings."""
 PARK = (100.0, 100.0, 0.5)
 """Where held objects wait, far outside any kitchen, out of every query."""
+RAY_OVERSHOOT = 0.02
+"""Metres a visibility ray runs past its sample point, so a point on a surface counts as hit."""
 ROUND = 5
 """Decimals kept for settled object poses, so snapshots and signatures are exact."""
 
@@ -144,6 +153,15 @@ class KitchenWorld:
         self._client = connect()
         self._collide_cache: dict[tuple[Any, ...], bool] = {}
         self._percept_cache: dict[tuple[Any, ...], Percept] = {}
+        # The same answers keyed by the region's contents (see the module docstring).
+        self._collide_local: dict[tuple[Any, ...], bool] = {}
+        self._percept_local: dict[tuple[Any, ...], Percept] = {}
+        self._percept_held: dict[tuple[int, str], Percept] = {}
+        self._drop_local: dict[tuple[Any, ...], tuple[str, Any]] = {}
+        # Never reset, so a token is never reused for another view, even across invalidate_caches.
+        self._tokens = itertools.count()
+        self._ray_reach = self.camera.visibility_distance + RAY_OVERSHOOT
+        self._ahead_only = self.camera.sees_only_ahead()
         self._reach_cache: dict[int, frozenset[tuple[int, int]]] = {}
         self._interned: dict[tuple[Any, ...], int] = {}
         self.objects: dict[str, WorldObject] = {}
@@ -170,6 +188,9 @@ class KitchenWorld:
         robot_urdf = assets_dir() / "robot" / "robot.urdf"
         self.robot = self._load_urdf(robot_urdf, (0.0, 0.0, ROBOT_HOVER), 0.0, maximal=True)
         pybullet.setCollisionFilterGroupMask(self.robot, -1, GROUP_ROBOT, MASK_RESTING, physicsClientId=c)
+        lo, hi = pybullet.getAABB(self.robot, -1, physicsClientId=c)
+        # The footprint's box relative to the cell centre (collision checks place it at heading 0).
+        self._robot_box: Box = (tuple(lo), tuple(hi))
         self.room = self._load_urdf(self.scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0, maximal=True)
         pybullet.setCollisionFilterGroupMask(self.room, -1, GROUP_STATIC, MASK_RESTING, physicsClientId=c)
         self._uid_to_name[self.room] = "wall"
@@ -191,7 +212,11 @@ class KitchenWorld:
             # Bullet files fixed bodies under its own static group (2) unless told otherwise; name the
             # groups explicitly so rays can tell structure from movable things.
             if body["pickupable"]:
-                pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
+                # Friction and damping are set once, here: were they set at a body's first drop, a body
+                # never dropped would touch a falling one differently, and a settled pose would depend
+                # on history.
+                pybullet.changeDynamics(uid, -1, mass=0.0, rollingFriction=0.01, spinningFriction=0.01,
+                                        linearDamping=0.5, angularDamping=0.5, physicsClientId=c)
                 pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, MASK_RESTING, physicsClientId=c)
                 # Start from the rounded pose that snapshots carry, so a restored start is the same bits.
                 self._set_body_pose(ident, *pybullet.getBasePositionAndOrientation(uid, physicsClientId=c))
@@ -289,6 +314,10 @@ class KitchenWorld:
         """Forget every cached answer: call after moving bodies directly through PyBullet."""
         self._collide_cache.clear()
         self._percept_cache.clear()
+        self._collide_local.clear()
+        self._percept_local.clear()
+        self._percept_held.clear()
+        self._drop_local.clear()
         self._reach_cache.clear()
         self._derived.clear()
         self._sampled = False
@@ -319,16 +348,22 @@ class KitchenWorld:
         Returns:
             True if a closest-point query finds contact with any body.
         """
+        if not self.cache:
+            return self._collides_now(cell)
         key = (cell, self._geom_sig)
-        if self.cache:
-            hit = self._collide_cache.get(key)
-            if hit is not None:
-                return hit
+        hit = self._collide_cache.get(key)
+        if hit is None:
+            local = (cell, self._doors_sig, overlapping(self._bodies, shifted(self._robot_box, *self.cell_xy(cell))))
+            hit = self._collide_local.get(local)
+            if hit is None:
+                hit = self._collide_local[local] = self._collides_now(cell)
+            self._collide_cache[key] = hit
+        return hit
+
+    def _collides_now(self, cell: tuple[int, int]) -> bool:
         self._place_robot(cell)
         result = bool(self._contacts(self.robot, -1, set()))
         self._place_robot(self.pose.cell, self.pose.heading)
-        if self.cache:
-            self._collide_cache[key] = result
         return result
 
     def collides_static(self, cell: tuple[int, int]) -> bool:
@@ -401,17 +436,46 @@ class KitchenWorld:
         key = (pose, self._geom_sig)
         if key == self._last_percept[0]:
             return self._last_percept[1]
-        hit = self._percept_cache.get(key) if self.cache else None
-        if hit is None:
-            hit = self._compute_percept(pose)
-            if self.cache:
-                self._percept_cache[key] = hit
+        if not self.cache:
+            hit = self._with_held(self._compute_percept(pose), -1)
+        else:
+            hit = self._percept_cache.get(key)
+            if hit is None:
+                hit = self._percept_cache[key] = self._local_percept(pose)
         # One step asks for the same percept several times (target choice, the action, the reward);
         # even uncached, physics answers it once.
         self._last_percept = (key, hit)
         return hit
 
+    def _local_percept(self, pose: Pose) -> Percept:
+        """The percept from the cache keyed by what is in view: the doors and the movable bodies there.
+
+        The held object waits outside every view, so holding it only adds its own sighting.
+        """
+        x, y = self.cell_xy(pose.cell)
+        region = view_box((x, y, self.camera.height), pose.heading, self._ray_reach, self._ahead_only)
+        local = (pose, self._doors_sig, overlapping(self._bodies, region))
+        base = self._percept_local.get(local)
+        if base is None:
+            found = self._compute_percept(pose)
+            base = self._percept_local[local] = Percept(found.visible, found.reachable, next(self._tokens))
+        if self.held is None:
+            return base
+        held = (base.token, self.held)
+        hit = self._percept_held.get(held)
+        if hit is None:
+            hit = self._percept_held[held] = self._with_held(base, next(self._tokens))
+        return hit
+
+    def _with_held(self, percept: Percept, token: int) -> Percept:
+        """Add the held object, seen at distance 0, to a percept computed without it."""
+        if self.held is None:
+            return percept
+        visible = tuple(sorted((*percept.visible, Sighting(self.held, 0.0, 0.0)), key=lambda s: s.object_id))
+        return Percept(visible, tuple(s.object_id for s in visible if s.distance <= self.reach_distance), token)
+
     def _compute_percept(self, pose: Pose) -> Percept:
+        """Ask PyBullet what is visible from a pose, leaving out the held object."""
         eye = self.eye(pose)
         mask, dist = self.camera.in_view(eye, pose.heading, self._points)
         index = np.flatnonzero(mask)
@@ -439,16 +503,13 @@ class KitchenWorld:
             angles = np.arccos(np.clip(d @ self.camera.axes(pose.heading)[0] / norms, -1.0, 1.0))
             sightings = [Sighting(self._visible_ids[k], round(best[k], 6), round(float(a), 6))
                          for k, a in zip(found, angles, strict=True)]
-        if self.held is not None:
-            sightings.append(Sighting(self.held, 0.0, 0.0))
-            sightings.sort(key=lambda s: s.object_id)
         reachable = tuple(s.object_id for s in sightings if s.distance <= self.reach_distance)
         return Percept(tuple(sightings), reachable)
 
     def _cast(self, eye: np.ndarray, index: np.ndarray, dist: np.ndarray, best: dict[int, float]) -> None:
         """Cast rays to sample points and record, per object, the nearest sample the ray reaches first."""
         targets = self._points[index]
-        ahead = eye + (targets - eye) * (1.0 + 0.02 / dist[index, None])
+        ahead = eye + (targets - eye) * (1.0 + RAY_OVERSHOOT / dist[index, None])
         rays = pybullet.rayTestBatch([eye.tolist()] * len(index), ahead.tolist(),
                                      collisionFilterMask=RAY_MASK, physicsClientId=self._client)
         for k, ray in zip(index.tolist(), rays, strict=True):
@@ -461,11 +522,16 @@ class KitchenWorld:
     def _refresh_samples(self) -> None:
         c = self._client
         # Only movable bodies change place; the rest keep the samples taken at load.
-        for obj in self.objects.values() if not self._sampled else (self.objects[k] for k in self._movable):
-            lo, hi = pybullet.getAABB(obj.uid, -1, physicsClientId=c)
-            lo_a, hi_a = np.array(lo), np.array(hi)
-            obj.samples = sample_points(lo_a, hi_a)
-            obj.center = (lo_a + hi_a) / 2
+        changing = list(self.objects.values()) if not self._sampled else [self.objects[k] for k in self._movable]
+        boxes = [pybullet.getAABB(obj.uid, -1, physicsClientId=c) for obj in changing]
+        if changing:
+            corners = np.array(boxes, dtype=float)
+            samples = sample_points(corners[:, 0], corners[:, 1])
+            for obj, points in zip(changing, samples, strict=True):
+                obj.samples, obj.center = points, points[0]
+        self._bodies = tuple((self._intern("body", (obj.id, self._body_poses[obj.id])), box)
+                             for obj, box in zip(changing, boxes, strict=True)
+                             if obj.pickupable)
         self._visible_ids = [oid for oid in self._order if oid != self.held]
         objs = [self.objects[oid] for oid in self._visible_ids]
         self._points = np.vstack([o.samples for o in objs]) if objs else np.zeros((0, 3))
@@ -537,6 +603,11 @@ class KitchenWorld:
         """
         return self._signature
 
+    @property
+    def switches(self) -> int:
+        """An id for the switch states alone; equal ids mean equal switches, within one world."""
+        return self._state_sig
+
     # -- actions -------------------------------------------------------------------------------
 
     def move(self, di: int, dj: int) -> Outcome:
@@ -602,27 +673,43 @@ class KitchenWorld:
         if self.held is None:
             return Outcome(False, "nothing held")
         obj = self.objects[self.held]
-        c = self._client
         fx, fy = HEADING_VECTORS[self.pose.heading]
         x, y = self.cell_xy(self.pose.cell)
         tx, ty = x + fx * DROP_AHEAD, y + fy * DROP_AHEAD
+        if self.cache:
+            region = box_around(tx, ty, DROP_REGION, -1.0, 3.0)
+            local = (self.pose, self.held, self._doors_sig, overlapping(self._bodies, region))
+            hit = self._drop_local.get(local)
+            if hit is None:
+                hit = self._drop_local[local] = self._drop_now(obj, tx, ty)
+        else:
+            hit = self._drop_now(obj, tx, ty)
+        settled = hit[1]
+        if settled is None:
+            return Outcome(False, hit[0], obj.id)
+        self._set_body_pose(obj.id, *settled)
+        obj.states["isPickedUp"] = False
+        self.held = None
+        self._changed()
+        return Outcome(True, target=obj.id)
+
+    def _drop_now(self, obj: WorldObject, tx: float, ty: float) -> tuple[str, Any]:
+        """Release the held object at (tx, ty) in PyBullet: ``(why not, None)`` or ``("", settled pose)``."""
+        c = self._client
         self._place_robot(self.pose.cell, self.pose.heading)
         hit = pybullet.rayTestBatch([[tx, ty, self.camera.height]], [[tx, ty, -0.05]], collisionFilterMask=RAY_MASK,
                                     physicsClientId=c)[0]
         if hit[0] < 0 or hit[4][2] < 0.7:
-            return Outcome(False, "no free space in front", obj.id)
+            return ("no free space in front", None)
         lo, hi = pybullet.getAABB(obj.uid, -1, physicsClientId=c)
         half = (hi[2] - lo[2]) / 2
         self._set_body_pose(obj.id, (tx, ty, hit[3][2] + half + 0.002), (0.0, 0.0, 0.0, 1.0))
         if self._contacts(obj.uid, -1, set()):
             self._set_body_pose(obj.id, PARK, (0.0, 0.0, 0.0, 1.0))
             pybullet.performCollisionDetection(physicsClientId=c)
-            return Outcome(False, "no free space in front", obj.id)
+            return ("no free space in front", None)
         self._settle(obj.id)
-        obj.states["isPickedUp"] = False
-        self.held = None
-        self._changed()
-        return Outcome(True, target=obj.id)
+        return ("", self._body_poses[obj.id])
 
     def _set_body_pose(self, name: str, pos: tuple[float, ...], quat: tuple[float, ...]) -> None:
         pos = tuple(round(float(v), ROUND) for v in pos)
@@ -641,8 +728,7 @@ class KitchenWorld:
         pybullet.resetBasePositionAndOrientation(uid, *release, physicsClientId=c)
         pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
         pybullet.setTimeStep(SETTLE_DT, physicsClientId=c)
-        pybullet.changeDynamics(uid, -1, mass=0.2, rollingFriction=0.01, spinningFriction=0.01,
-                                linearDamping=0.5, angularDamping=0.5, physicsClientId=c)
+        pybullet.changeDynamics(uid, -1, mass=0.2, physicsClientId=c)
         pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, MASK_FALLING, physicsClientId=c)
         pybullet.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
         for _ in range(SETTLE_STEPS):
@@ -722,13 +808,15 @@ class KitchenWorld:
             self._load_derived(self._geom_sig)
         else:
             self._refresh_samples()
+            self._doors_sig = self._intern("doors", joints)
             self._derived[self._geom_sig] = (
                 {k: (o.samples, o.center) for k, o in self.objects.items()}, self._visible_ids, self._points,
-                self._owners, self._owner_uids, self._centers)
+                self._owners, self._owner_uids, self._centers, self._bodies, self._doors_sig)
         self._update_switches()
 
     def _load_derived(self, geom: int) -> None:
-        per_object, self._visible_ids, self._points, self._owners, self._owner_uids, self._centers = self._derived[geom]
+        (per_object, self._visible_ids, self._points, self._owners, self._owner_uids, self._centers, self._bodies,
+         self._doors_sig) = self._derived[geom]
         for k, (samples, center) in per_object.items():
             self.objects[k].samples, self.objects[k].center = samples, center
 

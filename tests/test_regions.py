@@ -1,0 +1,126 @@
+"""Caches keyed by what lies near a query: sound (every answer equals PyBullet's) and actually shared."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from kitchen_sim.regions import box_around, overlapping, shifted, view_box
+from kitchen_sim.world import RAY_OVERSHOOT, KitchenWorld, Pose
+
+
+def _poses(world: KitchenWorld):
+    for i, j in sorted(world.reachable_cells()):
+        for h in range(4):
+            yield Pose(i, j, h)
+
+
+def _inside(points: np.ndarray, box) -> np.ndarray:
+    lo, hi = np.array(box[0]), np.array(box[1])
+    return ((points >= lo) & (points <= hi)).all(axis=1)
+
+
+def test_overlapping_keeps_touching_boxes_and_drops_the_rest():
+    bodies = ((7, ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))), (8, ((2.0, 2.0, 0.0), (3.0, 3.0, 1.0))),
+              (9, ((1.0, 0.5, 0.5), (1.5, 0.6, 0.6))))
+    assert overlapping(bodies, ((0.5, 0.5, 0.5), (1.0, 1.0, 1.0))) == (7, 9)
+    assert overlapping(bodies, ((1.6, 1.6, 2.0), (1.9, 1.9, 3.0))) == ()
+    assert overlapping(bodies, shifted(((0.0, 0.0, 0.0), (0.5, 0.5, 0.5)), 1.6, 1.6)) == (8,)
+    assert overlapping(bodies, box_around(2.5, 2.5, 0.1, 0.0, 0.2)) == (8,)
+
+
+@pytest.mark.parametrize("fov", [90.0, 150.0])
+def test_view_box_holds_every_ray_the_camera_casts(world_factory, fov):
+    world = world_factory("coffee-on", fov=fov)
+    assert world.camera.sees_only_ahead() == (fov == 90.0)
+    reach = world.camera.visibility_distance + RAY_OVERSHOOT
+    seen = 0
+    for pose in _poses(world):
+        eye = world.eye(pose)
+        mask, dist = world.camera.in_view(eye, pose.heading, world._points)
+        ends = eye + (world._points[mask] - eye) * (1.0 + RAY_OVERSHOOT / dist[mask, None])
+        box = view_box(tuple(eye), pose.heading, reach, world.camera.sees_only_ahead())
+        assert _inside(np.vstack([eye, ends]), box).all(), pose
+        seen += int(mask.sum())
+    assert seen > 1000
+
+
+def _holding(world: KitchenWorld) -> str:
+    """Pick up the first pickupable object reachable from some pose, and return its id."""
+    for pose in _poses(world):
+        for oid in world.percept(pose).reachable:
+            if world.objects[oid].pickupable:
+                world.pose = pose
+                assert world.pickup(oid).ok
+                return oid
+    raise AssertionError("nothing to pick up")
+
+
+def _count_calls(monkeypatch, world: KitchenWorld, name: str) -> list[int]:
+    calls = [0]
+    real = getattr(world, name)
+
+    def counted(*args):
+        calls[0] += 1
+        return real(*args)
+
+    monkeypatch.setattr(world, name, counted)
+    return calls
+
+
+def _lifted(world: KitchenWorld, oid: str, metres: float) -> dict:
+    state = world.get_state()
+    state["bodies"][oid]["position"][2] += metres
+    return state
+
+
+def test_moving_an_object_asks_again_only_where_it_matters(world_factory, monkeypatch):
+    world = world_factory("grab-apple")
+    fresh = world_factory("grab-apple", cache=False)
+    before = {pose: world.percept(pose) for pose in _poses(world)}
+    blocked = {cell: world.collides(cell) for cell in world.reachable_cells()}
+    state = _lifted(world, "apple", 0.001)
+    world.set_state(state)
+    fresh.set_state(state)
+    percepts = _count_calls(monkeypatch, world, "_compute_percept")
+    collisions = _count_calls(monkeypatch, world, "_collides_now")
+    changed = 0
+    for pose, old in before.items():
+        new = world.percept(pose)
+        assert new == fresh.percept(pose), pose
+        changed += new != old
+    for cell in blocked:
+        assert world.collides(cell) == fresh.collides(cell), cell
+    # PyBullet was asked again only from poses whose view holds the apple, at least those where the
+    # answer changed (the apple's distance did); everywhere else the old world's answer was shared.
+    assert 0 < changed <= percepts[0] < len(before) / 2, (changed, percepts[0], len(before))
+    assert collisions[0] < len(blocked) / 10
+
+
+def _first_drop(world: KitchenWorld) -> Pose:
+    for pose in _poses(world):
+        world.pose = pose
+        if world.drop().ok:
+            return pose
+    raise AssertionError("no pose to drop from")
+
+
+def test_a_drop_answered_from_the_cache_lands_where_physics_puts_it(world_factory, monkeypatch):
+    world = world_factory("grab-apple")
+    oid = _holding(world)
+    start = world.get_state()
+    drop_pose = _first_drop(world)
+    world.set_state(start)
+    # Lift an object far from the drop by a millimetre: another world, but the same drop.
+    drop_xy = np.array(world.cell_xy(drop_pose.cell))
+    other = next(k for k in world._movable
+                 if k != oid and np.abs(world.objects[k].center[:2] - drop_xy).max() > 1.5)
+    state = _lifted(world, other, 0.001)
+    state["pose"] = list(drop_pose)
+    world.set_state(state)
+    settles = _count_calls(monkeypatch, world, "_drop_now")
+    assert world.drop().ok and settles[0] == 0
+    fresh = world_factory("grab-apple", cache=False)
+    fresh.set_state(state)
+    assert fresh.drop().ok
+    assert world.get_state() == fresh.get_state()
