@@ -10,6 +10,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -20,9 +21,8 @@ SAMPLE_SPREAD = 0.35
 """Sample points sit at this fraction of the half-extent from the box centre, inside the object."""
 
 
-@dataclass(frozen=True)
-class Sighting:
-    """One visible object, as the camera sees it.
+class Sighting(NamedTuple):
+    """One visible object, as the camera sees it (a named tuple: percepts build many of them).
 
     Attributes:
         object_id: The object's id.

@@ -98,6 +98,11 @@ class Outcome:
     target: str | None = None
 
 
+# Moves and turns are most steps; outcomes are immutable, so these two are shared.
+_DONE = Outcome(True)
+_BLOCKED = Outcome(False, "collision")
+
+
 @dataclass
 class WorldObject:
     """An object of the seed vocabulary in the world: a piece of furniture, an appliance or a small item.
@@ -622,9 +627,9 @@ class KitchenWorld:
         """
         target = (self.pose.i + di, self.pose.j + dj)
         if self.collides(target):
-            return Outcome(False, "collision")
+            return _BLOCKED
         self.pose = Pose(target[0], target[1], self.pose.heading)
-        return Outcome(True)
+        return _DONE
 
     def rotate(self, turns: int) -> Outcome:
         """Turn in place by 90-degree steps (positive is counter-clockwise).
@@ -636,7 +641,7 @@ class KitchenWorld:
             A successful outcome.
         """
         self.pose = Pose(self.pose.i, self.pose.j, (self.pose.heading + turns) % 4)
-        return Outcome(True)
+        return _DONE
 
     def pickup(self, object_id: str) -> Outcome:
         """Pick up a reachable pickupable object with empty hands.
