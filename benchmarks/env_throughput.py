@@ -27,6 +27,9 @@ def main() -> None:
         print(f"{mode:<18}" + "".join(f"{fig['per_kitchen'][k]:>14,.0f}" for k in kitchens)
               + f"{fig['steps_per_s']:>14,.0f}")
     print(f"{'first visits':<18}" + "".join(f"{doc['first_visit_fraction'][k]:>14.1%}" for k in kitchens))
+    for kind in ("percept", "collision", "drop"):
+        print(f"{kind + 's / 1000':<18}" + "".join(f"{doc['physics_per_1000_steps'][k][kind]:>14.1f}"
+                                                  for k in kitchens))
     base = doc["modes"]["uncached"]["steps_per_s"]
     print(f"cached/uncached through gymnasium.make: {doc['modes']['cached_make']['steps_per_s'] / base:.1f}x")
     for name, figure in doc["anchors"].items():

@@ -40,7 +40,9 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
     the cache with one random run (a different seed), then time a fresh random run, so the figure
     is what a training run sees once it has explored: repeated visits are look-ups, new states
     (objects dropped in new places, for example) still cost physics; ``first_visit_fraction`` says
-    how many of the timed steps were new. ``repeated_make`` times the same actions once more, when
+    how many of the timed steps were new, and ``physics_per_1000_steps`` how often PyBullet was
+    asked, by kind, in the timed ``cached_make`` run (a first visit is often answered by the caches
+    keyed by what is near the query). ``repeated_make`` times the same actions once more, when
     every step is a repeated visit.
 
     Args:
@@ -49,12 +51,14 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         kitchens: The kitchens to run.
 
     Returns:
-        ``{"steps_per_kitchen", "modes": {mode: {"steps_per_s", "per_kitchen"}}, "anchors"}``.
+        ``{"steps_per_kitchen", "seed", "modes": {mode: {"steps_per_s", "per_kitchen"}},
+        "first_visit_fraction", "physics_per_1000_steps", "anchors"}``.
     """
     rng = np.random.default_rng(seed)
     modes: dict[str, dict[str, Any]] = {
         m: {"per_kitchen": {}} for m in ("uncached", "cached_make", "cached_unwrapped", "repeated_make")}
     first_visits: dict[str, float] = {}
+    physics: dict[str, dict[str, float]] = {}
     for name in kitchens:
         actions = rng.integers(12, size=steps)
         warm = np.random.default_rng(seed + 1000).integers(12, size=steps)
@@ -64,8 +68,11 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         made = gymnasium.make(BUNDLED[name].env_id)
         _run(made, warm, seed + 1000, False)
         known = len(made.unwrapped._steps)
+        asked = made.unwrapped.world.queries.copy()
         modes["cached_make"]["per_kitchen"][name] = _run(made, actions, seed, False)
         first_visits[name] = (len(made.unwrapped._steps) - known) / steps
+        physics[name] = {kind: (made.unwrapped.world.queries[kind] - asked[kind]) * 1000 / steps
+                         for kind in ("percept", "collision", "drop")}
         # The same actions again: every transition is now a look-up, the cost of a repeated visit.
         modes["repeated_make"]["per_kitchen"][name] = _run(made, actions, seed, False)
         made.close()
@@ -78,4 +85,4 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         # The harmonic mean is the rate of running the kitchens one after another.
         fig["steps_per_s"] = len(rates) / sum(1.0 / r for r in rates)
     return {"steps_per_kitchen": steps, "seed": seed, "modes": modes, "first_visit_fraction": first_visits,
-            "anchors": ANCHORS}
+            "physics_per_1000_steps": physics, "anchors": ANCHORS}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import operator
 import os
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import gymnasium
 import numpy as np
@@ -40,8 +40,7 @@ class SubGoal:
         return f"{self.action.name}({self.object_type})"
 
 
-@dataclass(frozen=True)
-class _Step:
+class _Step(NamedTuple):
     """A cached transition: everything `step` returns, plus the world snapshot it leads to."""
 
     key: tuple[Any, ...]
@@ -51,6 +50,16 @@ class _Step:
     terminated: bool
     info: dict[str, Any]
     signature: int
+
+
+class _View(NamedTuple):
+    """What a percept means for the current sub-goal: Figure 1's goal term and the info predicates."""
+
+    shaping: float
+    goal_visible: bool
+    goal_reachable: bool
+    visible: tuple[str, ...]
+    reachable: tuple[str, ...]
 
 
 _ROTATE = {Actions.RotateLeft: 1, Actions.RotateRight: -1}
@@ -172,7 +181,7 @@ class KitchenEnv(gymnasium.Env):
                        "fov": fov, "visibility_distance": visibility_distance, "reach_distance": reach_distance,
                        "reward": reward, "gamma": gamma}
         raw_task = task if task is not None else [(g["action"], g["object"]) for g in self.world.manifest["task"]]
-        self.task: tuple[SubGoal, ...] = tuple(SubGoal(to_action(a), t) for a, t in raw_task)
+        self._task: tuple[SubGoal, ...] = tuple(SubGoal(to_action(a), t) for a, t in raw_task)
         if not self.task:
             raise ValueError("a task needs at least one sub-goal")
         for goal in self.task:
@@ -189,6 +198,8 @@ class KitchenEnv(gymnasium.Env):
         self._subgoal_signatures: dict[int, int] = {}
         self._steps: dict[tuple[Any, ...], _Step] = {}
         self._obs: dict[tuple[Any, ...], np.ndarray] = {}
+        self._views: dict[tuple[int, int], _View] = {}
+        self._targets: dict[tuple[int, int], str | None] = {}
         self._key = self._state_key()
 
     # -- state ---------------------------------------------------------------------------------
@@ -222,6 +233,11 @@ class KitchenEnv(gymnasium.Env):
         self.world.set_state(state["world"])
         self.subgoal = subgoal
         self._key = self._state_key()
+
+    @property
+    def task(self) -> tuple[SubGoal, ...]:
+        """The sub-goals, in order; fixed at construction, since cached transitions depend on it."""
+        return self._task
 
     @property
     def current_subgoal(self) -> SubGoal | None:
@@ -366,8 +382,16 @@ class KitchenEnv(gymnasium.Env):
         return world.toggle(target, a is Actions.ToggleObjectOn)
 
     def _target(self, a: Actions) -> str | None:
+        percept = self.world.percept()
+        if self.interaction_target == "goal" or percept.token < 0:
+            return self._choose_target(a, percept)
+        key = (percept.token, int(a))
+        if key not in self._targets:
+            self._targets[key] = self._choose_target(a, percept)
+        return self._targets[key]
+
+    def _choose_target(self, a: Actions, percept: Percept) -> str | None:
         world = self.world
-        percept = world.percept()
         capability = _CAPABILITY[a]
         reachable = set(percept.reachable)
         fits = [s for s in percept.visible
@@ -396,35 +420,46 @@ class KitchenEnv(gymnasium.Env):
 
     def _shaping(self, percept: Percept) -> float:
         """Figure 1's goal terms: 0.5 if a goal object is reachable, 0.5 / distance if one is visible, else 0."""
-        goal = self.current_subgoal
-        if goal is None:
-            return 0.0
-        ids = set(self.world.object_ids(goal.object_type))
-        if ids & set(percept.reachable):
-            return 0.5
-        distances = [s.distance for s in percept.visible if s.object_id in ids]
-        if distances:
-            return 0.5 / max(min(distances), 1e-6)
-        return 0.0
+        return self._view(percept).shaping
 
-    def _info(self, percept: Percept, outcome: Outcome, a: Actions | None, completed: bool) -> dict[str, Any]:
+    def _view(self, percept: Percept) -> _View:
+        """Return what the percept means for the current sub-goal, cached under the percept's token."""
+        key = (percept.token, self.subgoal)
+        hit = self._views.get(key) if percept.token >= 0 else None
+        if hit is not None:
+            return hit
         goal = self.current_subgoal
         ids = set(self.world.object_ids(goal.object_type)) if goal else set()
+        distances = [s.distance for s in percept.visible if s.object_id in ids]
+        reachable = bool(ids & set(percept.reachable))
+        shaping = 0.0
+        if goal is not None and reachable:
+            shaping = 0.5
+        elif goal is not None and distances:
+            shaping = 0.5 / max(min(distances), 1e-6)
+        view = _View(shaping, bool(distances), reachable, tuple(s.object_id for s in percept.visible),
+                     percept.reachable)
+        if percept.token >= 0:
+            self._views[key] = view
+        return view
+
+    def _info(self, percept: Percept, outcome: Outcome, a: Actions | None, completed: bool) -> dict[str, Any]:
+        view = self._view(percept)
         pose = self.world.pose
         return {
-            "success": goal is None,
+            "success": self.subgoal == len(self.task),
             "failed": not outcome.ok,
             "fail_reason": outcome.reason,
             "action": a.name if a is not None else None,
             "target": outcome.target,
             "subgoal_completed": completed,
             "subgoal": self.subgoal,
-            "goal_visible": any(s.object_id in ids for s in percept.visible),
-            "goal_reachable": bool(ids & set(percept.reachable)),
+            "goal_visible": view.goal_visible,
+            "goal_reachable": view.goal_reachable,
             "pose": (pose.i, pose.j, pose.heading),
             "held": self.world.held,
-            "visible": tuple(s.object_id for s in percept.visible),
-            "reachable": percept.reachable,
+            "visible": view.visible,
+            "reachable": view.reachable,
         }
 
     def _observe(self, percept: Percept) -> np.ndarray:

@@ -16,7 +16,7 @@ import itertools
 import json
 import math
 import os
-from collections import deque
+from collections import Counter, deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -141,6 +141,9 @@ class KitchenWorld:
         visibility_distance: Metres within which objects can be seen.
         reach_distance: Metres within which visible objects can be acted on.
         cache: Whether to cache physics answers (disable to measure the raw cost).
+
+    Attributes:
+        queries: How many times PyBullet has been asked, by kind: ``collision``, ``percept``, ``drop``.
     """
 
     def __init__(self, kitchen: str | os.PathLike[str], *, fov: float = 90.0, visibility_distance: float = 2.0,
@@ -163,6 +166,7 @@ class KitchenWorld:
         self._percept_local: dict[tuple[Any, ...], Percept] = {}
         self._percept_held: dict[tuple[int, str], Percept] = {}
         self._drop_local: dict[tuple[Any, ...], tuple[str, Any]] = {}
+        self.queries: Counter[str] = Counter()
         # Never reset, so a token is never reused for another view, even across invalidate_caches.
         self._tokens = itertools.count()
         self._ray_reach = self.camera.visibility_distance + RAY_OVERSHOOT
@@ -366,6 +370,7 @@ class KitchenWorld:
         return hit
 
     def _collides_now(self, cell: tuple[int, int]) -> bool:
+        self.queries["collision"] += 1
         self._place_robot(cell)
         result = bool(self._contacts(self.robot, -1, set()))
         self._place_robot(self.pose.cell, self.pose.heading)
@@ -481,6 +486,7 @@ class KitchenWorld:
 
     def _compute_percept(self, pose: Pose) -> Percept:
         """Ask PyBullet what is visible from a pose, leaving out the held object."""
+        self.queries["percept"] += 1
         eye = self.eye(pose)
         mask, dist = self.camera.in_view(eye, pose.heading, self._points)
         index = np.flatnonzero(mask)
@@ -700,6 +706,7 @@ class KitchenWorld:
 
     def _drop_now(self, obj: WorldObject, tx: float, ty: float) -> tuple[str, Any]:
         """Release the held object at (tx, ty) in PyBullet: ``(why not, None)`` or ``("", settled pose)``."""
+        self.queries["drop"] += 1
         c = self._client
         self._place_robot(self.pose.cell, self.pose.heading)
         hit = pybullet.rayTestBatch([[tx, ty, self.camera.height]], [[tx, ty, -0.05]], collisionFilterMask=RAY_MASK,

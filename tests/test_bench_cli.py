@@ -15,6 +15,11 @@ def test_bench_reports_every_mode_and_the_learner(capsys):
         assert set(figure["per_kitchen"]) == {"grab-apple", "lights-off", "coffee-on", "open-fridge", "fridge-apple"}
         assert figure["steps_per_s"] > 0
     assert all(0 <= f <= 1 for f in doc["first_visit_fraction"].values())
+    physics = doc["physics_per_1000_steps"]
+    assert set(physics) == set(doc["first_visit_fraction"])
+    assert all(set(p) == {"percept", "collision", "drop"} and min(p.values()) >= 0 for p in physics.values())
+    # A 300-step warm-up cannot have seen everything: some timed steps reach PyBullet.
+    assert sum(sum(p.values()) for p in physics.values()) > 0
     assert doc["learner"]["steps_per_s"] > 0
 
 

@@ -302,14 +302,15 @@ def test_cache_never_returns_a_stale_answer_after_a_door_opens(plans):
 
 
 def test_cache_follows_a_moved_object(plans):
-    cached = KitchenEnv("grab-apple")
-    fresh = KitchenEnv("grab-apple", cache=False)
+    # A task the script never completes, so the episode goes on after the pickup.
+    task = [("OpenObject", "Fridge")]
+    cached = KitchenEnv("grab-apple", task=task)
+    fresh = KitchenEnv("grab-apple", task=task, cache=False)
     script = [Actions.RotateLeft, Actions.RotateRight, *plans("grab-apple").actions, Actions.RotateLeft,
               Actions.RotateLeft, Actions.DropHandObject, Actions.RotateRight, Actions.RotateRight,
               Actions.RotateLeft, Actions.RotateLeft, Actions.PickupObject]
     for env in (cached, fresh):
         env.reset(seed=0)
-        env.task = (env.task[0].__class__(Actions.OpenObject, "Fridge"),)  # keep going after the pickup
     out_c = [cached.step(a) for a in script]
     out_f = [fresh.step(a) for a in script]
     for c, f in zip(out_c, out_f, strict=True):

@@ -56,25 +56,13 @@ def _holding(world: KitchenWorld) -> str:
     raise AssertionError("nothing to pick up")
 
 
-def _count_calls(monkeypatch, world: KitchenWorld, name: str) -> list[int]:
-    calls = [0]
-    real = getattr(world, name)
-
-    def counted(*args):
-        calls[0] += 1
-        return real(*args)
-
-    monkeypatch.setattr(world, name, counted)
-    return calls
-
-
 def _lifted(world: KitchenWorld, oid: str, metres: float) -> dict:
     state = world.get_state()
     state["bodies"][oid]["position"][2] += metres
     return state
 
 
-def test_moving_an_object_asks_again_only_where_it_matters(world_factory, monkeypatch):
+def test_moving_an_object_asks_again_only_where_it_matters(world_factory):
     world = world_factory("grab-apple")
     fresh = world_factory("grab-apple", cache=False)
     before = {pose: world.percept(pose) for pose in _poses(world)}
@@ -82,8 +70,7 @@ def test_moving_an_object_asks_again_only_where_it_matters(world_factory, monkey
     state = _lifted(world, "apple", 0.001)
     world.set_state(state)
     fresh.set_state(state)
-    percepts = _count_calls(monkeypatch, world, "_compute_percept")
-    collisions = _count_calls(monkeypatch, world, "_collides_now")
+    asked = world.queries.copy()
     changed = 0
     for pose, old in before.items():
         new = world.percept(pose)
@@ -93,8 +80,9 @@ def test_moving_an_object_asks_again_only_where_it_matters(world_factory, monkey
         assert world.collides(cell) == fresh.collides(cell), cell
     # PyBullet was asked again only from poses whose view holds the apple, at least those where the
     # answer changed (the apple's distance did); everywhere else the old world's answer was shared.
-    assert 0 < changed <= percepts[0] < len(before) / 2, (changed, percepts[0], len(before))
-    assert collisions[0] < len(blocked) / 10
+    percepts = world.queries["percept"] - asked["percept"]
+    assert 0 < changed <= percepts < len(before) / 2, (changed, percepts, len(before))
+    assert world.queries["collision"] - asked["collision"] < len(blocked) / 10
 
 
 def _first_drop(world: KitchenWorld) -> Pose:
@@ -105,7 +93,7 @@ def _first_drop(world: KitchenWorld) -> Pose:
     raise AssertionError("no pose to drop from")
 
 
-def test_a_drop_answered_from_the_cache_lands_where_physics_puts_it(world_factory, monkeypatch):
+def test_a_drop_answered_from_the_cache_lands_where_physics_puts_it(world_factory):
     world = world_factory("grab-apple")
     oid = _holding(world)
     start = world.get_state()
@@ -118,8 +106,8 @@ def test_a_drop_answered_from_the_cache_lands_where_physics_puts_it(world_factor
     state = _lifted(world, other, 0.001)
     state["pose"] = list(drop_pose)
     world.set_state(state)
-    settles = _count_calls(monkeypatch, world, "_drop_now")
-    assert world.drop().ok and settles[0] == 0
+    drops = world.queries["drop"]
+    assert world.drop().ok and world.queries["drop"] == drops
     fresh = world_factory("grab-apple", cache=False)
     fresh.set_state(state)
     assert fresh.drop().ok
