@@ -40,7 +40,8 @@ class SubGoal:
         return f"{self.action.name}({self.object_type})"
 
 
-class _Step(NamedTuple):
+@dataclass(frozen=True)
+class _Step:
     """A cached transition: everything `step` returns, plus the world snapshot it leads to."""
 
     key: tuple[Any, ...]
@@ -199,6 +200,7 @@ class KitchenEnv(gymnasium.Env):
         self._steps: dict[tuple[Any, ...], _Step] = {}
         self._obs: dict[tuple[Any, ...], np.ndarray] = {}
         self._views: dict[tuple[int, int], _View] = {}
+        self._last_view: tuple[Percept | None, int, _View | None] = (None, -1, None)
         self._targets: dict[tuple[int, int], str | None] = {}
         self._key = self._state_key()
 
@@ -242,7 +244,7 @@ class KitchenEnv(gymnasium.Env):
     @property
     def current_subgoal(self) -> SubGoal | None:
         """The sub-goal being worked on, or None when the task is complete."""
-        return self.task[self.subgoal] if self.subgoal < len(self.task) else None
+        return self._task[self.subgoal] if self.subgoal < len(self._task) else None
 
     # -- gymnasium API -------------------------------------------------------------------------
 
@@ -425,6 +427,10 @@ class KitchenEnv(gymnasium.Env):
     def _view(self, percept: Percept) -> _View:
         """Return what the percept means for the current sub-goal, cached under the percept's token."""
         key = (percept.token, self.subgoal)
+        last = self._last_view
+        # Uncached percepts have no token; one step asks twice (reward, info) about the same one.
+        if last[0] is percept and last[1] == self.subgoal:
+            return last[2]
         hit = self._views.get(key) if percept.token >= 0 else None
         if hit is not None:
             return hit
@@ -441,6 +447,7 @@ class KitchenEnv(gymnasium.Env):
                      percept.reachable)
         if percept.token >= 0:
             self._views[key] = view
+        self._last_view = (percept, self.subgoal, view)
         return view
 
     def _info(self, percept: Percept, outcome: Outcome, a: Actions | None, completed: bool) -> dict[str, Any]:
