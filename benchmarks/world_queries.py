@@ -1,7 +1,8 @@
-"""Cost of the PyBullet queries behind one env step: a collision query and a visibility query.
+"""Cost of the PyBullet queries behind one env step: a collision query, a visibility query, a drop.
 
-Each query is timed uncached (PyBullet answers) against the cached look-up, side by side, on every
-bundled kitchen, over all of its reachable poses.
+Collision and visibility are timed uncached (PyBullet answers) against the cached look-up, side by
+side, on every bundled kitchen, over all of its reachable poses. A drop (release, free-space check
+and settling) is timed uncached over the poses where it succeeds, from up to 200 poses.
 
 Run: python benchmarks/world_queries.py
 """
@@ -21,9 +22,27 @@ def _time(fn, items) -> float:
     return (time.perf_counter() - start) / len(items) * 1e6
 
 
+def _drop_us(world: KitchenWorld, poses: list[Pose]) -> float:
+    """Mean microseconds of a successful uncached drop of the first object the robot can pick up."""
+    held = next((pose, oid) for pose in poses for oid in world.percept(pose).reachable
+                if world.objects[oid].pickupable)
+    world.pose = held[0]
+    world.pickup(held[1])
+    holding = world.get_state()
+    total, count = 0.0, 0
+    for pose in poses[:: max(1, len(poses) // 200)]:
+        world.set_state(holding)
+        world.pose = pose
+        start = time.perf_counter()
+        if world.drop().ok:
+            total += time.perf_counter() - start
+            count += 1
+    return total / max(count, 1) * 1e6
+
+
 def main() -> None:
     print(f"{'kitchen':<14}{'poses':>7}{'collide us':>12}{'cached us':>11}{'visible us':>12}{'cached us':>11}"
-          f"{'rays/pose':>11}")
+          f"{'rays/pose':>11}{'drop us':>10}")
     for name in KITCHEN_NAMES:
         world = KitchenWorld(name, cache=False)
         cells = sorted(world.reachable_cells())
@@ -38,8 +57,10 @@ def main() -> None:
         collide_hit = _time(world.collides, cells)
         visible_hit = _time(world.percept, poses)
         rays = sum(len(o.samples) for o in world.objects.values())
+        world.cache = False
+        drop = _drop_us(world, poses)
         print(f"{name:<14}{len(poses):>7}{collide:>12.1f}{collide_hit:>11.2f}{visible:>12.1f}{visible_hit:>11.2f}"
-              f"{rays:>11}")
+              f"{rays:>11}{drop:>10.0f}")
         world.close()
     print("rays/pose is the most a visibility query casts; the field-of-view test culls most before ray casting.")
 
