@@ -5,9 +5,9 @@ for collisions and door swings, `rayTestBatch` for visibility, joint states for 
 fixed-step simulation for dropped objects. Answers are cached per grid cell, heading and
 *geometry signature* (door angles, object positions, the held object), so a repeated question costs
 a dictionary look-up, and a changed world never sees a stale answer. Behind that sits a second
-cache keyed only by what can matter to the answer: the doors, the held object and the movable
-bodies whose boxes meet the query's region (`kitchen_sim.regions`). A world that differs only by
-an object moved elsewhere asks PyBullet nothing new.
+cache keyed only by what can matter to the answer: the doors, the movable bodies whose boxes meet
+the query's region (`kitchen_sim.regions`) and, for a drop, the object dropped. A world that
+differs only by an object moved elsewhere, or held, asks PyBullet nothing new.
 """
 
 from __future__ import annotations
