@@ -178,6 +178,8 @@ class Trainer:
                         for i in group:
                             self.kitchens[i].restarts = self.attempt
                         self._fresh_phase(self.learner.n_actions, keep_best=True)
+                        # The new attempt has the whole episode budget again.
+                        bar.total = bar.n + config.episodes * len(group)
                         stop = False
                 for row in rows:
                     metrics.write(",".join(str(row[f]) for f in METRIC_FIELDS) + "\n")
