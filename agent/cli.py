@@ -41,13 +41,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-until-optimal", dest="until_optimal", action="store_false",
                    help="train the full N episodes per kitchen, as in the paper")
     p.add_argument("--patience", type=int, default=None,
-                   help=f"optimal evaluations in a row (default {defaults.patience})")
+                   help=f"optimal evaluations in a row (default {TUNED['patience']}; --paper: {defaults.patience})")
     p.add_argument("--plateau", type=int, default=None,
                    help="also stop a kitchen whose best greedy result succeeds and has not improved for this many "
-                        "evaluations (default 300, multitask 1000; --paper: 0, off)")
+                        f"evaluations (default {TUNED['plateau']}, multitask {MULTITASK['plateau']}; --paper: 0, off)")
     p.add_argument("--restarts", type=int, default=None,
                    help="fresh networks a kitchen may start after a plateau above the optimum, keeping the best "
-                        "policy (default 2, multitask 0; --paper: 0)")
+                        f"policy (default {TUNED['restarts']}, multitask {MULTITASK['restarts']}; --paper: 0)")
     p.add_argument("--out", default=None, help="run directory to create (default runs/<protocol>-seed<S>-<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue an interrupted run from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
