@@ -6,10 +6,6 @@ pure target from `agent.targets`, and a soft target update after every step.
 
 from __future__ import annotations
 
-import copy
-import functools
-from collections.abc import Callable
-
 import numpy as np
 import torch
 
@@ -173,18 +169,6 @@ class DoubleDQN:
         # fraction of torch's dispatch, which dominates a 1-row forward pass.
         self._online_arrays = [p.detach().numpy() for p in self._online_params]
         self._target_arrays = [p.detach().numpy() for p in self._target_params]
-        self.average: QNetwork | None = None
-        if config.eval_average > 0:
-            # A copy, not a new network: initialising one would draw from torch's generator.
-            self.average = copy.deepcopy(self.online).requires_grad_(False)
-        self._average_params = list(self.average.parameters()) if self.average is not None else []
-        average_arrays = [p.detach().numpy() for p in self._average_params]
-        #: Each network that evaluations may roll out, and its greedy policy, by name.
-        self.networks: dict[str, QNetwork] = {"online": self.online, "target": self.target}
-        self.policies: dict[str, Callable[[np.ndarray], int]] = {"online": self.greedy, "target": self.greedy_target}
-        if self.average is not None:
-            self.networks["average"] = self.average
-            self.policies["average"] = functools.partial(argmax_q, average_arrays)
         self._adam: tuple[list[torch.Tensor], ...] | None = None
 
     def greedy(self, obs: np.ndarray) -> int:
@@ -251,8 +235,6 @@ class DoubleDQN:
         with torch.no_grad():
             # target <- target + tau (online - target), all parameters in one foreach kernel.
             torch._foreach_lerp_(self._target_params, self._online_params, self.config.tau)
-            if self._average_params:
-                torch._foreach_lerp_(self._average_params, self._online_params, self.config.eval_average)
         return loss
 
     def _adam_step(self, grads: list[torch.Tensor]) -> None:
@@ -280,11 +262,8 @@ class DoubleDQN:
 
     def state_dict(self) -> dict[str, object]:
         """Return the networks' and the optimiser's state."""
-        state: dict[str, object] = {"online": self.online.state_dict(), "target": self.target.state_dict(),
-                                    "optimizer": self.optimizer.state_dict()}
-        if self.average is not None:
-            state["average"] = self.average.state_dict()
-        return state
+        return {"online": self.online.state_dict(), "target": self.target.state_dict(),
+                "optimizer": self.optimizer.state_dict()}
 
     def load_state_dict(self, state: dict[str, object]) -> None:
         """Restore `state_dict`'s output.
@@ -294,7 +273,5 @@ class DoubleDQN:
         """
         self.online.load_state_dict(state["online"])  # type: ignore[arg-type]
         self.target.load_state_dict(state["target"])  # type: ignore[arg-type]
-        if self.average is not None:
-            self.average.load_state_dict(state["average"])  # type: ignore[arg-type]
         self.optimizer.load_state_dict(state["optimizer"])  # type: ignore[arg-type]
         self._adam = None

@@ -288,12 +288,9 @@ class Trainer:
     def _evaluate(self, group: list[int], envs: dict[int, KitchenEnv], rows: list[dict[str, Any]]) -> bool:
         """Evaluate the greedy policy on the phase's kitchens; save it if best; return whether to stop."""
         assert self.learner is not None
-        policies = self.learner.policies
-        networks = [("online", policies["online"])]
+        networks = [("online", self.learner.greedy)]
         if self.config.eval_target:
-            networks.append(("target", policies["target"]))
-        if "average" in policies:
-            networks.append(("average", policies["average"]))
+            networks.append(("target", self.learner.greedy_target))
         chosen: tuple[list[float], str, list[Rollout]] | None = None
         for network, policy in networks:
             trial = [greedy_rollout(envs[i], policy, self.config.max_steps) for i in group]
@@ -351,7 +348,7 @@ class Trainer:
 
     def _save_policy(self, group: list[int], results: list[Rollout], network: str) -> None:
         assert self.learner is not None
-        weights = self.learner.networks[network]
+        weights = self.learner.online if network == "online" else self.learner.target
         meta = {"kind": POLICY_KIND, "obs_dim": self.obs_dim, "n_actions": self.learner.n_actions,
                 "hidden": list(self.config.hidden), "obs_mode": self.config.obs_mode,
                 "kitchens": [self.names[i] for i in group], "round": self.round,

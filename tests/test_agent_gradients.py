@@ -112,39 +112,3 @@ def test_an_update_restricted_to_the_non_zero_columns_equals_the_full_one():
     inactive = [c for c in range(40) if c not in columns.tolist()]
     assert not torch.equal(after[:, columns], before[:, columns])  # the step did move the weights
     assert torch.equal(after[:, inactive], before[:, inactive])  # and left the always-zero columns alone
-
-
-def test_the_slow_average_follows_the_online_weights_and_changes_nothing_else():
-    import numpy as np
-
-    from agent.config import TrainConfig
-    from agent.learner import DoubleDQN
-    from agent.replay_buffer import Batch
-
-    rate = 0.05
-    torch.manual_seed(5)
-    plain = DoubleDQN(30, 5, TrainConfig())
-    torch.manual_seed(5)
-    averaged = DoubleDQN(30, 5, TrainConfig(eval_average=rate))
-    assert "average" not in plain.policies and set(averaged.policies) == {"online", "target", "average"}
-    obs = torch.randn(16, 30)
-    batch = Batch(obs[:8], torch.randint(5, (8,)), torch.randn(8), obs[8:], torch.zeros(8), torch.zeros(8),
-                  torch.ones(8))
-    expected = [p.detach().clone() for p in averaged.average.parameters()]
-    for _ in range(3):
-        plain.update(batch)
-        averaged.update(batch)
-        expected = [e + rate * (o.detach() - e) for e, o in zip(expected, averaged.online.parameters(), strict=True)]
-    # The average is an extra, untrained copy: online and target train exactly as without it.
-    for net in ("online", "target"):
-        for a, b in zip(plain.networks[net].parameters(), averaged.networks[net].parameters(), strict=True):
-            assert torch.equal(a, b)
-    for e, a in zip(expected, averaged.average.parameters(), strict=True):
-        assert torch.allclose(e, a, atol=1e-7)
-    assert not torch.allclose(averaged.average.layers[0].weight, averaged.online.layers[0].weight)
-    with torch.no_grad():
-        greedy = averaged.average(obs).argmax(1).tolist()
-    assert [averaged.policies["average"](np.ascontiguousarray(o.numpy())) for o in obs] == greedy
-    restored = DoubleDQN(30, 5, TrainConfig(eval_average=rate))
-    restored.load_state_dict(averaged.state_dict())
-    assert torch.equal(restored.average.layers[0].weight, averaged.average.layers[0].weight)

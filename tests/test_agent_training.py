@@ -184,27 +184,6 @@ def test_eval_target_keeps_the_averaged_network_when_only_it_solves_the_task(tmp
     assert rows[0]["eval_actions"] == (3 if eval_target else 25)
 
 
-def test_eval_average_keeps_the_slow_average_when_only_it_solves_the_task(tmp_path, monkeypatch):
-    import agent.train as train_module
-    from agent.evaluate import Rollout
-
-    trainer = Trainer(replace(TINY, eval_target=True, eval_average=0.01), tmp_path / "run")
-    trainer.start()
-    trainer._fresh_phase(12)
-    learner = trainer.learner
-    with torch.no_grad():
-        for param in learner.average.parameters():
-            param.add_(1.0)
-    solved, unsolved = Rollout(True, 3, 0, 1.0), Rollout(False, 25, 2, -2.0)
-    monkeypatch.setattr(train_module, "greedy_rollout",
-                        lambda env, policy, max_steps: solved if policy is learner.policies["average"] else unsolved)
-    rows = [{}]
-    trainer._evaluate([0], {0: None}, rows)
-    state, meta = load_checkpoint(tmp_path / "run" / "checkpoints" / "policy-grab-apple.pt", kind="policy")
-    assert meta["network"] == "average" and rows[0]["eval_actions"] == 3
-    assert all(torch.equal(state["online"][k], v) for k, v in learner.average.state_dict().items())
-
-
 def test_multitask_run_interleaves_kitchens_into_one_policy_and_counts_its_clock_once(tmp_path):
     config = replace(TINY, kitchens=("grab-apple", "coffee-on"), protocol="multitask", obs_mode="goal", episodes=3)
     doc = train(config, tmp_path / "run")
