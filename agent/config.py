@@ -125,11 +125,6 @@ class TrainConfig:
     """Also evaluate the target network (a Polyak average of the online weights over the last ~1/tau
     steps) and keep whichever of the two greedy policies scores better; ties keep the online one."""
 
-    eval_average: float = 0.0
-    """If positive, the rate of a third, slower Polyak average of the online weights (``tau`` for the
-    target network, this for the average, every step), which each evaluation also rolls out; the best
-    of the evaluated policies is kept, ties in the order online, target, average. 0: off."""
-
     eval_interval: int = 1
     """Episodes (multitask: rounds over all kitchens) between greedy evaluations from the fixed start.
     An evaluation is a single deterministic rollout of at most ``max_steps`` forward passes."""
@@ -171,8 +166,6 @@ class TrainConfig:
             raise ValueError(f"buffer_size: must be at least batch_size ({self.batch_size})")
         if not 0 <= self.gamma <= 1 or not 0 < self.tau <= 1:
             raise ValueError("gamma must lie in [0, 1] and tau in (0, 1]")
-        if not 0 <= self.eval_average <= 1:
-            raise ValueError(f"eval_average: must lie in [0, 1], got {self.eval_average}")
 
     def to_json(self) -> dict[str, Any]:
         """Return the config as a JSON-serialisable dict (tuples become lists)."""
