@@ -235,12 +235,12 @@ MULTITASK: dict[str, Any] = {
     "restarts": 0,
 }
 """On top of `TUNED`, the command line's defaults for ``--protocol multitask``: one network for five
-kitchens gets twice the width, five times the replay and five times the exploration schedule (a
-round plays five episodes), so that each kitchen sees what it would see in its own phase. The
-plateau window is 1000 rounds: all five kitchens must be optimal at one evaluation, which takes
-more evaluations to happen than one kitchen does (seeds 1 and 2 got there at rounds 616 and 919,
-after best-so-far results that a 200-round window had stopped at). No restarts: an attempt costs
-several minutes and two restarts on seed 0 did not help."""
+kitchens gets four times the width, five times the replay and five times the exploration schedule
+(a round plays five episodes), so that each kitchen sees what it would see in its own phase. The
+plateau window is 500 rounds: all five kitchens must be optimal at one evaluation, which takes more
+evaluations to happen than one kitchen does (seeds 0 and 1 got there at rounds 451 and 443; seed 2's
+best came at round 394 and a longer window found nothing better). No restarts: an attempt costs
+several minutes, and none of the four restarted attempts measured became exact."""
 
 
 def epsilon(config: TrainConfig, t: int) -> float:
