@@ -233,14 +233,16 @@ MULTITASK: dict[str, Any] = {
     "eps_decay": 150_000.0,
     "plateau": 500,
     "restarts": 0,
+    "lr": 5e-4,
 }
 """On top of `TUNED`, the command line's defaults for ``--protocol multitask``: one network for five
 kitchens gets four times the width, five times the replay and five times the exploration schedule
-(a round plays five episodes), so that each kitchen sees what it would see in its own phase. The
+(a round plays five episodes), so that each kitchen sees what it would see in its own phase, and
+half the learning rate (with 1e-3, seed 2 stopped one action over on lights-off). The
 plateau window is 500 rounds: all five kitchens must be optimal at one evaluation, which takes more
-evaluations to happen than one kitchen does (seeds 0 and 1 got there at rounds 451 and 443; seed 2's
-best came at round 394 and a longer window found nothing better). No restarts: an attempt costs
-several minutes, and none of the four restarted attempts measured became exact."""
+evaluations to happen than one kitchen does (seeds 0, 1 and 2 got there at rounds 790, 625 and
+433). No restarts: an attempt costs several minutes, and none of the four restarted attempts
+measured became exact."""
 
 
 def epsilon(config: TrainConfig, t: int) -> float:
