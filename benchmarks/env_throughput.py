@@ -9,6 +9,7 @@ import argparse
 import json
 
 from kitchen_sim.bench import run_env_bench
+from kitchen_sim.world import QUERY_KINDS
 
 
 def main() -> None:
@@ -27,7 +28,7 @@ def main() -> None:
         print(f"{mode:<18}" + "".join(f"{fig['per_kitchen'][k]:>14,.0f}" for k in kitchens)
               + f"{fig['steps_per_s']:>14,.0f}")
     print(f"{'first visits':<18}" + "".join(f"{doc['first_visit_fraction'][k]:>14.1%}" for k in kitchens))
-    for kind in ("percept", "collision", "drop"):
+    for kind in QUERY_KINDS:
         print(f"{kind + 's / 1000':<18}" + "".join(f"{doc['physics_per_1000_steps'][k][kind]:>14.1f}"
                                                   for k in kitchens))
     base = doc["modes"]["uncached"]["steps_per_s"]

@@ -10,22 +10,16 @@ Run: python benchmarks/first_visit_cost.py [--steps N]
 from __future__ import annotations
 
 import argparse
-import time
 
 import gymnasium
 import numpy as np
 
+from kitchen_sim.bench import steps_per_second
 from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
 
 
 def _timed(env: gymnasium.Env, actions: np.ndarray) -> float:
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for a in actions:
-        _, _, terminated, truncated, _ = env.step(int(a))
-        if terminated or truncated:
-            env.reset()
-    return time.perf_counter() - start
+    return len(actions) / steps_per_second(env, actions, 0, False)
 
 
 def main() -> None:

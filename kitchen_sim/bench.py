@@ -10,6 +10,7 @@ import numpy as np
 
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
+from kitchen_sim.world import QUERY_KINDS
 
 EPISODE_STEPS = 100
 ANCHORS = {
@@ -19,8 +20,18 @@ ANCHORS = {
 }
 
 
-def _run(env: Any, actions: np.ndarray, seed: int, unwrapped: bool) -> float:
-    """Step a random policy and return steps per second."""
+def steps_per_second(env: Any, actions: np.ndarray, seed: int, unwrapped: bool) -> float:
+    """Step a random policy through an action sequence and return steps per second.
+
+    Args:
+        env: An env, made or unwrapped.
+        actions: The actions, in order.
+        seed: The first reset's seed.
+        unwrapped: Whether to truncate at 100 steps here (a made env's TimeLimit does it otherwise).
+
+    Returns:
+        Steps per second over the sequence.
+    """
     env.reset(seed=seed)
     steps_in_episode = 0
     start = time.perf_counter()
@@ -63,22 +74,22 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         actions = rng.integers(12, size=steps)
         warm = np.random.default_rng(seed + 1000).integers(12, size=steps)
         raw = KitchenEnv(name, cache=False)
-        modes["uncached"]["per_kitchen"][name] = _run(raw, actions[: max(1, steps // 5)], seed, True)
+        modes["uncached"]["per_kitchen"][name] = steps_per_second(raw, actions[: max(1, steps // 5)], seed, True)
         raw.close()
         made = gymnasium.make(BUNDLED[name].env_id)
-        _run(made, warm, seed + 1000, False)
+        steps_per_second(made, warm, seed + 1000, False)
         known = len(made.unwrapped._steps)
         asked = made.unwrapped.world.queries.copy()
-        modes["cached_make"]["per_kitchen"][name] = _run(made, actions, seed, False)
+        modes["cached_make"]["per_kitchen"][name] = steps_per_second(made, actions, seed, False)
         first_visits[name] = (len(made.unwrapped._steps) - known) / steps
         physics[name] = {kind: (made.unwrapped.world.queries[kind] - asked[kind]) * 1000 / steps
-                         for kind in ("percept", "collision", "drop")}
+                         for kind in QUERY_KINDS}
         # The same actions again: every transition is now a look-up, the cost of a repeated visit.
-        modes["repeated_make"]["per_kitchen"][name] = _run(made, actions, seed, False)
+        modes["repeated_make"]["per_kitchen"][name] = steps_per_second(made, actions, seed, False)
         made.close()
         plain = KitchenEnv(name)
-        _run(plain, warm, seed + 1000, True)
-        modes["cached_unwrapped"]["per_kitchen"][name] = _run(plain, actions, seed, True)
+        steps_per_second(plain, warm, seed + 1000, True)
+        modes["cached_unwrapped"]["per_kitchen"][name] = steps_per_second(plain, actions, seed, True)
         plain.close()
     for fig in modes.values():
         rates = list(fig["per_kitchen"].values())

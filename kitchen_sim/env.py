@@ -438,11 +438,8 @@ class KitchenEnv(gymnasium.Env):
         ids = set(self.world.object_ids(goal.object_type)) if goal else set()
         distances = [s.distance for s in percept.visible if s.object_id in ids]
         reachable = bool(ids & set(percept.reachable))
-        shaping = 0.0
-        if goal is not None and reachable:
-            shaping = 0.5
-        elif goal is not None and distances:
-            shaping = 0.5 / max(min(distances), 1e-6)
+        # With no sub-goal left, ids is empty, so both terms are off.
+        shaping = 0.5 if reachable else 0.5 / max(min(distances), 1e-6) if distances else 0.0
         view = _View(shaping, bool(distances), reachable, tuple(s.object_id for s in percept.visible),
                      percept.reachable)
         if percept.token >= 0:

@@ -48,6 +48,8 @@ PARK = (100.0, 100.0, 0.5)
 """Where held objects wait, far outside any kitchen, out of every query."""
 RAY_OVERSHOOT = 0.02
 """Metres a visibility ray runs past its sample point, so a point on a surface counts as hit."""
+QUERY_KINDS = ("percept", "collision", "drop")
+"""The kinds of PyBullet query that `KitchenWorld.queries` counts."""
 ROUND = 5
 """Decimals kept for settled object poses, so snapshots and signatures are exact."""
 
@@ -143,7 +145,7 @@ class KitchenWorld:
         cache: Whether to cache physics answers (disable to measure the raw cost).
 
     Attributes:
-        queries: How many times PyBullet has been asked, by kind: ``collision``, ``percept``, ``drop``.
+        queries: How many times PyBullet has been asked, by kind (`QUERY_KINDS`).
     """
 
     def __init__(self, kitchen: str | os.PathLike[str], *, fov: float = 90.0, visibility_distance: float = 2.0,
