@@ -40,17 +40,19 @@ class SubGoal:
         return f"{self.action.name}({self.object_type})"
 
 
-@dataclass(frozen=True)
 class _Step:
-    """A cached transition: everything `step` returns, plus the world snapshot it leads to."""
+    """A cached transition: everything `step` returns, plus the world snapshot it leads to.
 
-    key: tuple[Any, ...]
-    pose: Pose
-    obs: np.ndarray
-    reward: float
-    terminated: bool
-    info: dict[str, Any]
-    signature: int
+    A plain slotted class: it is built on every new transition and read on every repeated one, and
+    both are cheaper than with a frozen dataclass or a named tuple.
+    """
+
+    __slots__ = ("key", "pose", "obs", "reward", "terminated", "info", "signature")
+
+    def __init__(self, key: tuple[Any, ...], pose: Pose, obs: np.ndarray, reward: float, terminated: bool,
+                 info: dict[str, Any], signature: int) -> None:
+        self.key, self.pose, self.obs, self.reward = key, pose, obs, reward
+        self.terminated, self.info, self.signature = terminated, info, signature
 
 
 class _View(NamedTuple):
@@ -63,9 +65,13 @@ class _View(NamedTuple):
     reachable: tuple[str, ...]
 
 
-_ROTATE = {Actions.RotateLeft: 1, Actions.RotateRight: -1}
-_MOVE_SIGN = {Actions.MoveAhead: (1, 0), Actions.MoveBack: (-1, 0), Actions.MoveRight: (0, -1),
-              Actions.MoveLeft: (0, 1)}
+# Keyed by the action's int: hashing an Enum member runs Python code, an int does not.
+_ROTATE = {int(Actions.RotateLeft): 1, int(Actions.RotateRight): -1}
+_MOVE_SIGN = {int(Actions.MoveAhead): (1, 0), int(Actions.MoveBack): (-1, 0), int(Actions.MoveRight): (0, -1),
+              int(Actions.MoveLeft): (0, 1)}
+_DROP = int(Actions.DropHandObject)
+_NAMES = tuple(a.name for a in ACTIONS)
+"""Action names by index: an Enum's ``name`` is a Python-level property."""
 _CAPABILITY = {Actions.PickupObject: "pickupable", Actions.OpenObject: "openable", Actions.CloseObject: "openable",
                Actions.ToggleObjectOn: "toggleable", Actions.ToggleObjectOff: "toggleable"}
 _VERB = {Actions.PickupObject: "pick up", Actions.OpenObject: "open", Actions.CloseObject: "close",
@@ -300,7 +306,7 @@ class KitchenEnv(gymnasium.Env):
                 if not ids & set(world.percept(pose).reachable):
                     continue
                 world.restore(signature, pose)
-                outcome = self._act(goal.action)
+                outcome = self._act(int(goal.action))
                 if outcome.ok and self._fits_goal(outcome.target, goal):
                     done = True
                     break
@@ -338,7 +344,7 @@ class KitchenEnv(gymnasium.Env):
                 return self._replay(hit)
         a = ACTIONS[index]
         before = self._shaping(self.world.percept()) if self.reward_mode == "potential" else 0.0
-        outcome = self._act(a)
+        outcome = self._act(index)
         done = False
         completed = False
         goal = self.current_subgoal
@@ -364,16 +370,19 @@ class KitchenEnv(gymnasium.Env):
     def _fits_goal(self, target: str | None, goal: SubGoal) -> bool:
         return target is not None and self.world.objects[target].type == goal.object_type
 
-    def _act(self, a: Actions) -> Outcome:
+    def _act(self, index: int) -> Outcome:
         world = self.world
-        if a in _ROTATE:
-            return world.rotate(_ROTATE[a])
-        if a in _MOVE_SIGN:
-            ahead, left = _MOVE_SIGN[a]
+        turn = _ROTATE.get(index)
+        if turn is not None:
+            return world.rotate(turn)
+        sign = _MOVE_SIGN.get(index)
+        if sign is not None:
+            ahead, left = sign
             fx, fy = HEADING_VECTORS[world.pose.heading]
             return world.move(ahead * fx - left * fy, ahead * fy + left * fx)
-        if a is Actions.DropHandObject:
+        if index == _DROP:
             return world.drop()
+        a = ACTIONS[index]
         target = self._target(a)
         if target is None:
             return Outcome(False, f"nothing reachable to {_VERB[a]}")
@@ -454,7 +463,7 @@ class KitchenEnv(gymnasium.Env):
             "success": self.subgoal == len(self.task),
             "failed": not outcome.ok,
             "fail_reason": outcome.reason,
-            "action": a.name if a is not None else None,
+            "action": _NAMES[a] if a is not None else None,
             "target": outcome.target,
             "subgoal_completed": completed,
             "subgoal": self.subgoal,

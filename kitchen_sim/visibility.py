@@ -102,12 +102,28 @@ class Camera:
         c, s = math.cos(math.radians(self.pitch_deg)), math.sin(math.radians(self.pitch_deg))
         return (np.array([fx * c, fy * c, -s]), np.array([-fy, fx, 0.0]), np.array([fx * s, fy * s, c]))
 
-    def sees_only_ahead(self) -> bool:
-        """Return whether every direction in the field of view has a positive component along the heading."""
-        half = math.radians(self.fov_deg) / 2
-        pitch = math.radians(self.pitch_deg)
-        # The square frustum's steepest directions lean by the half-angle off the pitched axis.
-        return math.cos(pitch) - math.tan(half) * abs(math.sin(pitch)) > 0
+    def side_normals(self, heading: int) -> tuple[tuple[float, float, float], ...]:
+        """Return the inward normals of the four planes through the eye that bound the field of view.
+
+        A direction is in the field of view when it lies on the inner side of all four.
+
+        Args:
+            heading: Heading index.
+
+        Returns:
+            Four (x, y, z) normals, as floats (region tests run in plain Python).
+        """
+        return self._side_normals[heading]
+
+    @functools.cached_property
+    def _side_normals(self) -> tuple[tuple[tuple[float, float, float], ...], ...]:
+        normals = []
+        for heading in range(len(HEADING_VECTORS)):
+            forward, left, up = self.axes(heading)
+            ahead = forward * self._tan_half
+            planes = (ahead - left, ahead + left, ahead - up, ahead + up)
+            normals.append(tuple(tuple(float(v) for v in n) for n in planes))
+        return tuple(normals)
 
     def in_view(self, eye: np.ndarray, heading: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return which points lie in the field of view and range, and their distances.
@@ -132,6 +148,29 @@ class Camera:
     def _frames(self) -> tuple[np.ndarray, ...]:
         """Per heading, the (3, 3) matrix whose columns are the forward, left and up axes."""
         return tuple(np.column_stack(self.axes(h)) for h in range(len(HEADING_VECTORS)))
+
+    def frame(self, heading: int) -> tuple[tuple[float, float, float], ...]:
+        """Return the forward, left and up unit vectors at a heading, as plain floats.
+
+        Args:
+            heading: Heading index.
+
+        Returns:
+            Three (x, y, z) tuples.
+        """
+        return self._float_frames[heading]
+
+    @functools.cached_property
+    def _float_frames(self) -> tuple[tuple[tuple[float, float, float], ...], ...]:
+        return tuple(tuple(tuple(float(v) for v in axis) for axis in self.axes(h)) for h in range(len(HEADING_VECTORS)))
+
+    @property
+    def tan_half_fov(self) -> float:
+        """The tangent of half the field of view.
+
+        A direction is in view when its sideways and upward parts are at most this times its forward part.
+        """
+        return self._tan_half
 
     @functools.cached_property
     def _tan_half(self) -> float:

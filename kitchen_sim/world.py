@@ -15,6 +15,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import operator
 import os
 from collections import Counter, deque
 from collections.abc import Callable
@@ -29,7 +30,8 @@ from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION, OPEN_ANGLE, grid_po
 from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
 from kitchen_sim.paths import assets_dir
-from kitchen_sim.regions import Box, box_around, overlapping, shifted, view_box
+from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
+from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, cast, sight_lines
 from kitchen_sim.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
 from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
 
@@ -46,8 +48,6 @@ SWING_STEPS = 9
 """Intermediate door angles checked when a door swings."""
 PARK = (100.0, 100.0, 0.5)
 """Where held objects wait, far outside any kitchen, out of every query."""
-RAY_OVERSHOOT = 0.02
-"""Metres a visibility ray runs past its sample point, so a point on a surface counts as hit."""
 QUERY_KINDS = ("percept", "collision", "drop")
 """The kinds of PyBullet query that `KitchenWorld.queries` counts."""
 ROUND = 5
@@ -99,6 +99,10 @@ class Outcome:
     reason: str = ""
     target: str | None = None
 
+
+_UNKNOWN = object()
+"""Marks a sight line whose rays have not been cast in this world yet."""
+_ORDER = operator.attrgetter("order")
 
 # Moves and turns are most steps; outcomes are immutable, so these two are shared.
 _DONE = Outcome(True)
@@ -168,11 +172,14 @@ class KitchenWorld:
         self._percept_local: dict[tuple[Any, ...], Percept] = {}
         self._percept_held: dict[tuple[int, str], Percept] = {}
         self._drop_local: dict[tuple[Any, ...], tuple[str, Any]] = {}
+        # Per object (see `kitchen_sim.sightlines`): its sight lines from a pose, and what their rays saw.
+        self._static_lines: dict[Pose, list[SightLines]] = {}
+        self._movable_lines: dict[tuple[Pose, int], SightLines | None] = {}
+        self._seen: dict[tuple[Any, ...], float | None] = {}
         self.queries: Counter[str] = Counter()
         # Never reset, so a token is never reused for another view, even across invalidate_caches.
         self._tokens = itertools.count()
         self._ray_reach = self.camera.visibility_distance + RAY_OVERSHOOT
-        self._ahead_only = self.camera.sees_only_ahead()
         self._reach_cache: dict[int, frozenset[tuple[int, int]]] = {}
         self._interned: dict[tuple[Any, ...], int] = {}
         self.objects: dict[str, WorldObject] = {}
@@ -329,6 +336,9 @@ class KitchenWorld:
         self._percept_local.clear()
         self._percept_held.clear()
         self._drop_local.clear()
+        self._static_lines.clear()
+        self._movable_lines.clear()
+        self._seen.clear()
         self._reach_cache.clear()
         self._derived.clear()
         self._sampled = False
@@ -465,11 +475,12 @@ class KitchenWorld:
         The held object waits outside every view, so holding it only adds its own sighting.
         """
         x, y = self.cell_xy(pose.cell)
-        region = view_box((x, y, self.camera.height), pose.heading, self._ray_reach, self._ahead_only)
-        local = (pose, self._doors_sig, overlapping(self._bodies, region))
+        in_view = in_view_volume(self._bodies, (x, y, self.camera.height), self.camera.side_normals(pose.heading),
+                                 self._ray_reach)
+        local = (pose, self._doors_sig, in_view)
         base = self._percept_local.get(local)
         if base is None:
-            found = self._compute_percept(pose)
+            found = self._compute_percept(pose, in_view)
             base = self._percept_local[local] = Percept(found.visible, found.reachable, next(self._tokens))
         if self.held is None:
             return base
@@ -486,51 +497,52 @@ class KitchenWorld:
         visible = tuple(sorted((*percept.visible, Sighting(self.held, 0.0, 0.0)), key=lambda s: s.object_id))
         return Percept(visible, tuple(s.object_id for s in visible if s.distance <= self.reach_distance), token)
 
-    def _compute_percept(self, pose: Pose) -> Percept:
-        """Ask PyBullet what is visible from a pose, leaving out the held object."""
-        self.queries["percept"] += 1
-        eye = self.eye(pose)
-        mask, dist = self.camera.in_view(eye, pose.heading, self._points)
-        index = np.flatnonzero(mask)
-        best: dict[int, float] = {}
-        if index.size:
-            owners = self._owners[index]
-            order = np.lexsort((dist[index], owners))
-            index, owners = index[order], owners[order]
-            first = np.flatnonzero(np.r_[True, owners[1:] != owners[:-1]])
-            # Nearest sample of each object first: if it is visible, it gives the object's distance,
-            # and the object's other samples need no ray.
-            self._cast(eye, index[first], dist, best)
-            rest = np.ones(len(index), dtype=bool)
-            rest[first] = False
-            resolved = np.zeros(len(self._owner_uids), dtype=bool)
-            resolved[list(best)] = True
-            rest &= ~resolved[owners]
-            if rest.any():
-                self._cast(eye, index[rest], dist, best)
-        sightings = []
-        if best:
-            found = sorted(best)
-            d = self._centers[found] - eye
-            norms = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-12)
-            angles = np.arccos(np.clip(d @ self.camera.axes(pose.heading)[0] / norms, -1.0, 1.0))
-            sightings = [Sighting(self._visible_ids[k], round(best[k], 6), round(float(a), 6))
-                         for k, a in zip(found, angles, strict=True)]
-        reachable = tuple(s.object_id for s in sightings if s.distance <= self.reach_distance)
-        return Percept(tuple(sightings), reachable)
+    def _compute_percept(self, pose: Pose, near: tuple[int, ...] | None = None) -> Percept:
+        """Ask PyBullet what is visible from a pose, leaving out the held object.
 
-    def _cast(self, eye: np.ndarray, index: np.ndarray, dist: np.ndarray, best: dict[int, float]) -> None:
-        """Cast rays to sample points and record, per object, the nearest sample the ray reaches first."""
-        targets = self._points[index]
-        ahead = eye + (targets - eye) * (1.0 + RAY_OVERSHOOT / dist[index, None])
-        rays = pybullet.rayTestBatch([eye.tolist()] * len(index), ahead.tolist(),
-                                     collisionFilterMask=RAY_MASK, physicsClientId=self._client)
-        for k, ray in zip(index.tolist(), rays, strict=True):
-            owner = int(self._owners[k])
-            if ray[0] == self._owner_uids[owner]:
-                d = float(dist[k])
-                if d < best.get(owner, math.inf):
-                    best[owner] = d
+        Caching, each object's answer is kept under its place, the doors and the movable bodies its rays
+        pass near, and PyBullet casts only the rays whose answer is not known. ``near`` holds the tokens
+        of the movable bodies that may be in view (None: any may be); no other body can meet a ray.
+        """
+        eye = self.eye(pose)
+        lines = self._sight_lines(pose, eye, near)
+        if self.cache:
+            bodies = self._bodies if near is None else tuple(b for b in self._bodies if b[0] in near)
+            doors, known = self._doors_sig, self._seen
+            keys = [(pose, line.key, doors, overlapping(bodies, line.box)) for line in lines]
+            seen = [known.get(key, _UNKNOWN) for key in keys]
+            asked = [k for k, d in enumerate(seen) if d is _UNKNOWN]
+            if asked:
+                self.queries["percept"] += 1
+                for k, d in zip(asked, cast(self._client, eye, [lines[k] for k in asked], RAY_MASK), strict=True):
+                    seen[k] = known[keys[k]] = d
+        else:
+            self.queries["percept"] += 1
+            seen = cast(self._client, eye, lines, RAY_MASK)
+        sightings = tuple(Sighting(line.object_id, round(d, 6), line.angle)
+                          for line, d in zip(lines, seen, strict=True) if d is not None)
+        return Percept(sightings, tuple(s.object_id for s in sightings if s.distance <= self.reach_distance))
+
+    def _sight_lines(self, pose: Pose, eye: np.ndarray, near: tuple[int, ...] | None) -> list[SightLines]:
+        """The sight lines from a pose to every object but the held one, in id order.
+
+        Objects that never move have theirs cached per pose; movable ones per pose and body pose.
+        """
+        camera, heading = self.camera, pose.heading
+        if not self.cache:
+            found = sight_lines(camera, eye, heading, self._static_targets + self._movable_targets)
+            return sorted((line for line in found if line is not None), key=_ORDER)
+        static = self._static_lines.get(pose)
+        if static is None:
+            found = sight_lines(camera, eye, heading, self._static_targets)
+            static = self._static_lines[pose] = [line for line in found if line is not None]
+        movable = self._movable_lines
+        targets = self._movable_targets if near is None else [t for t in self._movable_targets if t.key in near]
+        missing = [t for t in targets if (pose, t.key) not in movable]
+        for target, line in zip(missing, sight_lines(camera, eye, heading, missing), strict=True):
+            movable[pose, target.key] = line
+        lines = [line for t in targets if (line := movable[pose, t.key]) is not None]
+        return sorted(static + lines, key=_ORDER) if lines else static
 
     def _refresh_samples(self) -> None:
         c = self._client
@@ -542,15 +554,15 @@ class KitchenWorld:
             samples = sample_points(corners[:, 0], corners[:, 1])
             for obj, points in zip(changing, samples, strict=True):
                 obj.samples, obj.center = points, points[0]
-        self._bodies = tuple((self._intern("body", (obj.id, self._body_poses[obj.id])), box)
-                             for obj, box in zip(changing, boxes, strict=True)
+        tokens = {obj.id: self._intern("body", (obj.id, self._body_poses[obj.id])) for obj in changing
+                  if obj.pickupable}
+        self._bodies = tuple((tokens[obj.id], box) for obj, box in zip(changing, boxes, strict=True)
                              if obj.pickupable)
-        self._visible_ids = [oid for oid in self._order if oid != self.held]
-        objs = [self.objects[oid] for oid in self._visible_ids]
-        self._points = np.vstack([o.samples for o in objs]) if objs else np.zeros((0, 3))
-        self._owners = np.repeat(np.arange(len(objs)), [len(o.samples) for o in objs])
-        self._owner_uids = [o.uid for o in objs]
-        self._centers = np.array([o.center for o in objs]).reshape(-1, 3)
+        if not self._sampled:
+            self._static_targets = tuple(Target(k, oid, self.objects[oid].uid, oid, self.objects[oid].samples)
+                                         for k, oid in enumerate(self._order) if oid not in self._movable)
+        self._movable_targets = tuple(Target(k, oid, self.objects[oid].uid, tokens[oid], self.objects[oid].samples)
+                                      for k, oid in enumerate(self._order) if oid in tokens and oid != self.held)
         self._last_percept: tuple[Any, Any] = (None, None)
         self._sampled = True
 
@@ -824,13 +836,12 @@ class KitchenWorld:
             self._refresh_samples()
             self._doors_sig = self._intern("doors", joints)
             self._derived[self._geom_sig] = (
-                {k: (o.samples, o.center) for k, o in self.objects.items()}, self._visible_ids, self._points,
-                self._owners, self._owner_uids, self._centers, self._bodies, self._doors_sig)
+                {k: (o.samples, o.center) for k, o in self.objects.items()}, self._movable_targets, self._bodies,
+                self._doors_sig)
         self._update_switches()
 
     def _load_derived(self, geom: int) -> None:
-        (per_object, self._visible_ids, self._points, self._owners, self._owner_uids, self._centers, self._bodies,
-         self._doors_sig) = self._derived[geom]
+        per_object, self._movable_targets, self._bodies, self._doors_sig = self._derived[geom]
         for k, (samples, center) in per_object.items():
             self.objects[k].samples, self.objects[k].center = samples, center
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kitchen_sim.regions import box_around, overlapping, shifted, view_box
+from kitchen_sim.regions import box_around, in_view_volume, overlapping, shifted
+from kitchen_sim.visibility import Camera
 from kitchen_sim.world import RAY_OVERSHOOT, KitchenWorld, Pose
 
 
@@ -30,19 +31,39 @@ def test_overlapping_keeps_touching_boxes_and_drops_the_rest():
 
 
 @pytest.mark.parametrize("fov", [90.0, 150.0])
-def test_view_box_holds_every_ray_the_camera_casts(world_factory, fov):
+def test_view_volume_keeps_every_box_a_ray_of_the_camera_can_touch(world_factory, fov):
     world = world_factory("coffee-on", fov=fov)
-    assert world.camera.sees_only_ahead() == (fov == 90.0)
     reach = world.camera.visibility_distance + RAY_OVERSHOOT
     seen = 0
     for pose in _poses(world):
         eye = world.eye(pose)
-        mask, dist = world.camera.in_view(eye, pose.heading, world._points)
-        ends = eye + (world._points[mask] - eye) * (1.0 + RAY_OVERSHOOT / dist[mask, None])
-        box = view_box(tuple(eye), pose.heading, reach, world.camera.sees_only_ahead())
-        assert _inside(np.vstack([eye, ends]), box).all(), pose
+        normals = world.camera.side_normals(pose.heading)
+        points = np.vstack([obj.samples for obj in world.objects.values()])
+        mask, dist = world.camera.in_view(eye, pose.heading, points)
+        ends = eye + (points[mask] - eye) * (1.0 + RAY_OVERSHOOT / dist[mask, None])
+        # A body that one point of a ray passes through keeps that point's box: the volume holds the
+        # rays' ends, and it is convex with the eye at its apex, so it holds the whole rays.
+        boxes = tuple((k, (tuple(p), tuple(p))) for k, p in enumerate(np.vstack([eye, ends]).tolist()))
+        assert in_view_volume(boxes, tuple(eye), normals, reach) == tuple(range(len(boxes))), pose
         seen += int(mask.sum())
     assert seen > 1000
+
+
+def test_view_volume_drops_boxes_behind_beside_or_beyond_the_view():
+    camera = Camera(fov_deg=90.0, visibility_distance=2.0)
+    eye = (0.0, 0.0, 1.2)
+    normals = camera.side_normals(0)  # facing +x, pitched 30 degrees down
+    boxes = (
+        (1, ((0.8, -0.1, 0.6), (1.0, 0.1, 0.8))),   # ahead, on the optical axis
+        (2, ((-1.0, -0.1, 1.0), (-0.8, 0.1, 1.2))),  # behind
+        (3, ((0.2, 1.5, 1.0), (0.4, 1.7, 1.2))),     # far to the left of a 45-degree half-angle
+        (4, ((2.5, -0.1, 0.0), (2.7, 0.1, 0.2))),    # ahead, out of reach
+        (5, ((0.5, -0.1, 2.0), (0.7, 0.1, 2.2))),    # above the view: its top plane tilts down by 15 degrees
+        (6, ((-0.3, -0.3, 0.0), (0.3, 0.3, 0.4))),   # under the robot: the steepest rays reach it
+    )
+    assert in_view_volume(boxes, eye, normals, 2.02) == (1, 6)
+    # Seen from the opposite heading, only the box behind is ahead; the one underneath is still in view.
+    assert in_view_volume(boxes, eye, camera.side_normals(2), 2.02) == (2, 6)
 
 
 def _holding(world: KitchenWorld) -> str:

@@ -1,0 +1,185 @@
+"""Sight lines: the rays from a camera to one object's sample points in view, and what they hit.
+
+An object is seen when a ray from the eye to one of its sample points in the field of view reaches
+it before anything else, and it is seen at the distance of the nearest such point. That answer is a
+function of the object alone and of whatever lies in the box around the eye and the rays' ends, so
+`KitchenWorld` caches it per object, keyed by the object's place and the movable bodies in that box:
+moving one object re-casts only the rays it can block or that lead to it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from kitchen_sim.bullet import pybullet
+from kitchen_sim.regions import MARGIN, Box
+from kitchen_sim.visibility import Camera
+
+RAY_OVERSHOOT = 0.02
+"""Metres a visibility ray runs past its sample point, so a point on a surface counts as hit."""
+SCALAR_TARGETS = 2
+"""Up to this many objects, sight lines are drawn in plain Python rather than with numpy."""
+
+
+class SightLines(NamedTuple):
+    """The rays from one pose to one object's sample points in view.
+
+    Attributes:
+        order: The object's place in id order, so percepts list objects sorted by id.
+        object_id: The object's id.
+        uid: Its PyBullet body id: a ray sees the object when this is the first body it hits.
+        key: What places the object: its id if it never moves, else its body's pose token.
+        distances: Metres to the sample points in view, nearest first.
+        ends: The rays' ends, in the same order (each a little past its point).
+        box: A box around the eye and every end, grown by the region margin.
+        angle: Radians between the view direction and the direction to the object's centre.
+    """
+
+    order: int
+    object_id: str
+    uid: int
+    key: str | int
+    distances: tuple[float, ...]
+    ends: tuple[tuple[float, float, float], ...]
+    box: Box
+    angle: float
+
+
+class Target(NamedTuple):
+    """An object whose sight lines may be drawn: what `sight_lines` needs to know of it.
+
+    Attributes:
+        order: The object's place in id order.
+        object_id: Its id.
+        uid: Its PyBullet body id.
+        key: Its id if it never moves, else its body's pose token.
+        samples: Its sample points (9, 3); the first is the centre of its box.
+    """
+
+    order: int
+    object_id: str
+    uid: int
+    key: str | int
+    samples: np.ndarray
+
+
+def sight_lines(camera: Camera, eye: np.ndarray, heading: int, targets: Sequence[Target]) -> list[SightLines | None]:
+    """Return each target's sight lines from a pose, or None where none of its points is in view.
+
+    Args:
+        camera: The camera.
+        eye: Camera position (3,).
+        heading: Heading index.
+        targets: The objects, in any order.
+
+    Returns:
+        One entry per target, in the order given.
+    """
+    if len(targets) <= SCALAR_TARGETS:
+        return [_scalar_lines(camera, eye, heading, t) for t in targets]
+    return _vector_lines(camera, eye, heading, targets)
+
+
+def _vector_lines(camera: Camera, eye: np.ndarray, heading: int, targets: Sequence[Target]) -> list[SightLines | None]:
+    """`sight_lines` with numpy, for many objects at once."""
+    points = np.vstack([t.samples for t in targets])
+    owners = np.repeat(np.arange(len(targets)), [len(t.samples) for t in targets])
+    mask, dist = camera.in_view(eye, heading, points)
+    index = np.flatnonzero(mask)
+    found: list[SightLines | None] = [None] * len(targets)
+    if not index.size:
+        return found
+    # By owner, then nearest first (a stable sort: ties keep the sample order).
+    index = index[np.lexsort((dist[index], owners[index]))]
+    owner = owners[index]
+    starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    seen = owner[starts]
+    ends = eye + (points[index] - eye) * (1.0 + RAY_OVERSHOOT / dist[index, None])
+    lo = np.minimum(np.minimum.reduceat(ends, starts), eye) - MARGIN
+    hi = np.maximum(np.maximum.reduceat(ends, starts), eye) + MARGIN
+    centres = np.array([targets[k].samples[0] for k in seen.tolist()])
+    d = centres - eye
+    norms = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-12)
+    angles = np.arccos(np.clip(d @ camera.axes(heading)[0] / norms, -1.0, 1.0))
+    all_ends = [tuple(p) for p in ends.tolist()]
+    distances = dist[index].tolist()
+    bounds = [*starts.tolist(), len(index)]
+    for k, (target, angle, low, high) in enumerate(zip(seen.tolist(), angles.tolist(), lo.tolist(), hi.tolist(),
+                                                       strict=True)):
+        t = targets[target]
+        a, b = bounds[k], bounds[k + 1]
+        found[target] = SightLines(t.order, t.object_id, t.uid, t.key, tuple(distances[a:b]), tuple(all_ends[a:b]),
+                                   (tuple(low), tuple(high)), round(angle, 6))
+    return found
+
+
+def _scalar_lines(camera: Camera, eye: np.ndarray, heading: int, target: Target) -> SightLines | None:
+    """`sight_lines` for one object in plain Python, which beats numpy's call overhead on nine points.
+
+    The arithmetic follows the vectorised path's: the same products, in the order numpy sums them.
+    """
+    ex, ey, ez = eye.tolist()
+    (f0, f1, f2), (l0, l1, l2), (u0, u1, u2) = camera.frame(heading)
+    tan_half, reach = camera.tan_half_fov, camera.visibility_distance
+    points = target.samples.tolist()
+    rows = []
+    for k, (px, py, pz) in enumerate(points):
+        dx, dy, dz = px - ex, py - ey, pz - ez
+        forward = dx * f0 + dy * f1 + dz * f2
+        limit = forward * tan_half
+        dist = math.sqrt((dx * dx + dz * dz) + dy * dy)
+        if (forward > 1e-6 and abs(dx * l0 + dy * l1 + dz * l2) <= limit
+                and abs(dx * u0 + dy * u1 + dz * u2) <= limit and dist <= reach):
+            rows.append((dist, k, dx, dy, dz))
+    if not rows:
+        return None
+    rows.sort()
+    ends = []
+    for dist, _, dx, dy, dz in rows:
+        scale = 1.0 + RAY_OVERSHOOT / dist
+        ends.append((ex + dx * scale, ey + dy * scale, ez + dz * scale))
+    xs, ys, zs = zip(*ends, strict=True)
+    box = ((min(*xs, ex) - MARGIN, min(*ys, ey) - MARGIN, min(*zs, ez) - MARGIN),
+           (max(*xs, ex) + MARGIN, max(*ys, ey) + MARGIN, max(*zs, ez) + MARGIN))
+    cx, cy, cz = points[0][0] - ex, points[0][1] - ey, points[0][2] - ez
+    norm = max(math.sqrt((cx * cx + cz * cz) + cy * cy), 1e-12)
+    angle = math.acos(max(-1.0, min(1.0, (cx * f0 + cy * f1 + cz * f2) / norm)))
+    return SightLines(target.order, target.object_id, target.uid, target.key, tuple(r[0] for r in rows),
+                      tuple(ends), box, round(angle, 6))
+
+
+def cast(client: int, eye: np.ndarray, lines: Sequence[SightLines], mask: int) -> list[float | None]:
+    """Cast the rays of some sight lines and return, per object, the distance it is seen at.
+
+    The nearest point of every object is tried first; only the objects it does not settle cast their
+    other rays, so an object in plain view costs one ray.
+
+    Args:
+        client: The PyBullet client.
+        eye: Camera position (3,).
+        lines: The objects' sight lines.
+        mask: Collision filter mask of the rays.
+
+    Returns:
+        Per object, the distance of its nearest point whose ray hits it first, or None if no ray does.
+    """
+    best: list[float | None] = [None] * len(lines)
+    start = eye.tolist()
+
+    def shoot(rays: list[tuple[int, int]]) -> None:
+        if not rays:
+            return
+        hits = pybullet.rayTestBatch([start] * len(rays), [lines[k].ends[r] for k, r in rays],
+                                     collisionFilterMask=mask, physicsClientId=client)
+        for (k, r), hit in zip(rays, hits, strict=True):
+            d = lines[k].distances[r]
+            if hit[0] == lines[k].uid and (best[k] is None or d < best[k]):
+                best[k] = d
+
+    shoot([(k, 0) for k in range(len(lines))])
+    shoot([(k, r) for k, line in enumerate(lines) if best[k] is None for r in range(1, len(line.ends))])
+    return best
