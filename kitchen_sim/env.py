@@ -212,8 +212,11 @@ class KitchenEnv(gymnasium.Env):
 
     # -- state ---------------------------------------------------------------------------------
 
-    def _state_key(self) -> tuple[Any, ...]:
-        return (self.world.pose, self.world.signature, self.subgoal)
+    def _state_key(self) -> tuple[int, ...]:
+        # Flat ints: the garbage collector stops tracking a plain tuple of ints (not one holding a Pose),
+        # and the transition table holds one per transition.
+        i, j, heading = self.world.pose
+        return (i, j, heading, self.world.signature, self.subgoal)
 
     def get_state(self) -> dict[str, Any]:
         """Return a JSON-serialisable snapshot: the world's, plus the task's progress.
@@ -363,7 +366,7 @@ class KitchenEnv(gymnasium.Env):
 
     def _replay(self, hit: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         self.world.restore(hit.signature, hit.pose)
-        self.subgoal = hit.key[2]
+        self.subgoal = hit.key[4]
         self._key = hit.key
         return hit.obs.copy(), hit.reward, hit.terminated, False, dict(hit.info)
 

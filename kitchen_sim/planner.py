@@ -60,6 +60,12 @@ class Plan:
                 "expanded": self.expanded}
 
 
+def _unpack(key: tuple[Any, ...]) -> tuple[Pose, int, int]:
+    """Split an env state key (see `KitchenEnv._state_key`) into pose, world signature and sub-goal."""
+    i, j, heading, sig, subgoal = key
+    return Pose(i, j, heading), sig, subgoal
+
+
 class _Searcher:
     """Drives a KitchenEnv to arbitrary states, cheaply when only the pose differs."""
 
@@ -75,7 +81,7 @@ class _Searcher:
             self.snapshots[sig] = self.env.world.get_state()
 
     def goto(self, key: tuple[Any, ...]) -> None:
-        pose, sig, subgoal = key
+        pose, sig, subgoal = _unpack(key)
         env = self.env
         env.world.restore(sig, pose)
         env.subgoal = subgoal
@@ -161,7 +167,7 @@ def plan(
     start = env._key
     if heuristic:
         bounds = [_pose_distances(env, _relaxed_goal_poses(env, g.object_type)) for g in env.task]
-        initial = search.snapshots[start[1]]["bodies"]
+        initial = search.snapshots[_unpack(start)[1]]["bodies"]
         moved: dict[tuple[int, int], bool] = {}
 
     def goal_moved(sig: int, subgoal: int) -> bool:
@@ -178,7 +184,7 @@ def plan(
     def bound(key: tuple[Any, ...]) -> float:
         if not heuristic:
             return 0
-        pose, sig, subgoal = key
+        pose, sig, subgoal = _unpack(key)
         remaining = len(env.task) - subgoal
         if not remaining:
             return 0
@@ -217,4 +223,4 @@ def plan(
         keys.append(node)
     actions.reverse()
     keys.reverse()
-    return Plan(env.world.name, tuple(actions), tuple(k[0] for k in keys), expanded)
+    return Plan(env.world.name, tuple(actions), tuple(_unpack(k)[0] for k in keys), expanded)

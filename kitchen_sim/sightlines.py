@@ -67,27 +67,47 @@ class Target(NamedTuple):
     samples: np.ndarray
 
 
-def sight_lines(camera: Camera, eye: np.ndarray, heading: int, targets: Sequence[Target]) -> list[SightLines | None]:
+class TargetSet:
+    """Objects to draw sight lines to, with their sample points stacked once for numpy.
+
+    Args:
+        targets: The objects, in any order.
+    """
+
+    __slots__ = ("targets", "points", "owners", "centres")
+
+    def __init__(self, targets: Sequence[Target]) -> None:
+        self.targets = tuple(targets)
+        if len(self.targets) > SCALAR_TARGETS:
+            self.points = np.vstack([t.samples for t in self.targets])
+            self.owners = np.repeat(np.arange(len(self.targets)), [len(t.samples) for t in self.targets])
+            self.centres = np.array([t.samples[0] for t in self.targets])
+
+    def __len__(self) -> int:
+        """Return the number of objects."""
+        return len(self.targets)
+
+
+def sight_lines(camera: Camera, eye: np.ndarray, heading: int, targets: TargetSet) -> list[SightLines | None]:
     """Return each target's sight lines from a pose, or None where none of its points is in view.
 
     Args:
         camera: The camera.
         eye: Camera position (3,).
         heading: Heading index.
-        targets: The objects, in any order.
+        targets: The objects.
 
     Returns:
         One entry per target, in the order given.
     """
     if len(targets) <= SCALAR_TARGETS:
-        return [_scalar_lines(camera, eye, heading, t) for t in targets]
+        return [_scalar_lines(camera, eye, heading, t) for t in targets.targets]
     return _vector_lines(camera, eye, heading, targets)
 
 
-def _vector_lines(camera: Camera, eye: np.ndarray, heading: int, targets: Sequence[Target]) -> list[SightLines | None]:
+def _vector_lines(camera: Camera, eye: np.ndarray, heading: int, targets: TargetSet) -> list[SightLines | None]:
     """`sight_lines` with numpy, for many objects at once."""
-    points = np.vstack([t.samples for t in targets])
-    owners = np.repeat(np.arange(len(targets)), [len(t.samples) for t in targets])
+    points, owners = targets.points, targets.owners
     mask, dist = camera.in_view(eye, heading, points)
     index = np.flatnonzero(mask)
     found: list[SightLines | None] = [None] * len(targets)
@@ -96,13 +116,12 @@ def _vector_lines(camera: Camera, eye: np.ndarray, heading: int, targets: Sequen
     # By owner, then nearest first (a stable sort: ties keep the sample order).
     index = index[np.lexsort((dist[index], owners[index]))]
     owner = owners[index]
-    starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+    starts = np.flatnonzero(np.diff(owner, prepend=-1))
     seen = owner[starts]
     ends = eye + (points[index] - eye) * (1.0 + RAY_OVERSHOOT / dist[index, None])
     lo = np.minimum(np.minimum.reduceat(ends, starts), eye) - MARGIN
     hi = np.maximum(np.maximum.reduceat(ends, starts), eye) + MARGIN
-    centres = np.array([targets[k].samples[0] for k in seen.tolist()])
-    d = centres - eye
+    d = targets.centres[seen] - eye
     norms = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-12)
     angles = np.arccos(np.clip(d @ camera.axes(heading)[0] / norms, -1.0, 1.0))
     all_ends = [tuple(p) for p in ends.tolist()]
@@ -110,7 +129,7 @@ def _vector_lines(camera: Camera, eye: np.ndarray, heading: int, targets: Sequen
     bounds = [*starts.tolist(), len(index)]
     for k, (target, angle, low, high) in enumerate(zip(seen.tolist(), angles.tolist(), lo.tolist(), hi.tolist(),
                                                        strict=True)):
-        t = targets[target]
+        t = targets.targets[target]
         a, b = bounds[k], bounds[k + 1]
         found[target] = SightLines(t.order, t.object_id, t.uid, t.key, tuple(distances[a:b]), tuple(all_ends[a:b]),
                                    (tuple(low), tuple(high)), round(angle, 6))

@@ -31,7 +31,7 @@ from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
 from kitchen_sim.paths import assets_dir
 from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
-from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, cast, sight_lines
+from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast, sight_lines
 from kitchen_sim.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
 from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
 
@@ -173,6 +173,8 @@ class KitchenWorld:
         self._percept_held: dict[tuple[int, str], Percept] = {}
         self._drop_local: dict[tuple[Any, ...], tuple[str, Any]] = {}
         # Per object (see `kitchen_sim.sightlines`): its sight lines from a pose, and what their rays saw.
+        # Keys hold a pose as a plain tuple: the garbage collector stops tracking plain tuples of
+        # numbers, never named ones, and these caches grow for as long as the world lives.
         self._static_lines: dict[Pose, list[SightLines]] = {}
         self._movable_lines: dict[tuple[Pose, int], SightLines | None] = {}
         self._seen: dict[tuple[Any, ...], float | None] = {}
@@ -455,7 +457,7 @@ class KitchenWorld:
             The percept.
         """
         pose = pose or self.pose
-        key = (pose, self._geom_sig)
+        key = (tuple(pose), self._geom_sig)
         if key == self._last_percept[0]:
             return self._last_percept[1]
         if not self.cache:
@@ -477,7 +479,7 @@ class KitchenWorld:
         x, y = self.cell_xy(pose.cell)
         in_view = in_view_volume(self._bodies, (x, y, self.camera.height), self.camera.side_normals(pose.heading),
                                  self._ray_reach)
-        local = (pose, self._doors_sig, in_view)
+        local = (tuple(pose), self._doors_sig, in_view)
         base = self._percept_local.get(local)
         if base is None:
             found = self._compute_percept(pose, in_view)
@@ -509,7 +511,8 @@ class KitchenWorld:
         if self.cache:
             bodies = self._bodies if near is None else tuple(b for b in self._bodies if b[0] in near)
             doors, known = self._doors_sig, self._seen
-            keys = [(pose, line.key, doors, overlapping(bodies, line.box)) for line in lines]
+            at = tuple(pose)
+            keys = [(at, line.key, doors, overlapping(bodies, line.box)) for line in lines]
             seen = [known.get(key, _UNKNOWN) for key in keys]
             asked = [k for k, d in enumerate(seen) if d is _UNKNOWN]
             if asked:
@@ -530,7 +533,7 @@ class KitchenWorld:
         """
         camera, heading = self.camera, pose.heading
         if not self.cache:
-            found = sight_lines(camera, eye, heading, self._static_targets + self._movable_targets)
+            found = sight_lines(camera, eye, heading, self._all_targets)
             return sorted((line for line in found if line is not None), key=_ORDER)
         static = self._static_lines.get(pose)
         if static is None:
@@ -538,10 +541,11 @@ class KitchenWorld:
             static = self._static_lines[pose] = [line for line in found if line is not None]
         movable = self._movable_lines
         targets = self._movable_targets if near is None else [t for t in self._movable_targets if t.key in near]
-        missing = [t for t in targets if (pose, t.key) not in movable]
-        for target, line in zip(missing, sight_lines(camera, eye, heading, missing), strict=True):
-            movable[pose, target.key] = line
-        lines = [line for t in targets if (line := movable[pose, t.key]) is not None]
+        at = tuple(pose)
+        missing = [t for t in targets if (at, t.key) not in movable]
+        for target, line in zip(missing, sight_lines(camera, eye, heading, TargetSet(missing)), strict=True):
+            movable[at, target.key] = line
+        lines = [line for t in targets if (line := movable[at, t.key]) is not None]
         return sorted(static + lines, key=_ORDER) if lines else static
 
     def _refresh_samples(self) -> None:
@@ -559,10 +563,12 @@ class KitchenWorld:
         self._bodies = tuple((tokens[obj.id], box) for obj, box in zip(changing, boxes, strict=True)
                              if obj.pickupable)
         if not self._sampled:
-            self._static_targets = tuple(Target(k, oid, self.objects[oid].uid, oid, self.objects[oid].samples)
-                                         for k, oid in enumerate(self._order) if oid not in self._movable)
+            self._static_targets = TargetSet([Target(k, oid, self.objects[oid].uid, oid, self.objects[oid].samples)
+                                              for k, oid in enumerate(self._order) if oid not in self._movable])
         self._movable_targets = tuple(Target(k, oid, self.objects[oid].uid, tokens[oid], self.objects[oid].samples)
                                       for k, oid in enumerate(self._order) if oid in tokens and oid != self.held)
+        # Uncached, every percept draws every line at once.
+        self._all_targets = TargetSet(self._static_targets.targets + self._movable_targets)
         self._last_percept: tuple[Any, Any] = (None, None)
         self._sampled = True
 
@@ -703,7 +709,7 @@ class KitchenWorld:
         tx, ty = x + fx * DROP_AHEAD, y + fy * DROP_AHEAD
         if self.cache:
             region = box_around(tx, ty, DROP_REGION, -1.0, 3.0)
-            local = (self.pose, self.held, self._doors_sig, overlapping(self._bodies, region))
+            local = (tuple(self.pose), self.held, self._doors_sig, overlapping(self._bodies, region))
             hit = self._drop_local.get(local)
             if hit is None:
                 hit = self._drop_local[local] = self._drop_now(obj, tx, ty)
@@ -836,12 +842,12 @@ class KitchenWorld:
             self._refresh_samples()
             self._doors_sig = self._intern("doors", joints)
             self._derived[self._geom_sig] = (
-                {k: (o.samples, o.center) for k, o in self.objects.items()}, self._movable_targets, self._bodies,
-                self._doors_sig)
+                {k: (o.samples, o.center) for k, o in self.objects.items()}, self._movable_targets,
+                self._all_targets, self._bodies, self._doors_sig)
         self._update_switches()
 
     def _load_derived(self, geom: int) -> None:
-        per_object, self._movable_targets, self._bodies, self._doors_sig = self._derived[geom]
+        per_object, self._movable_targets, self._all_targets, self._bodies, self._doors_sig = self._derived[geom]
         for k, (samples, center) in per_object.items():
             self.objects[k].samples, self.objects[k].center = samples, center
 

@@ -6,7 +6,7 @@ import pybullet
 import pytest
 
 from kitchen_sim import sightlines
-from kitchen_sim.sightlines import Target, _scalar_lines, _vector_lines
+from kitchen_sim.sightlines import Target, TargetSet, _scalar_lines, _vector_lines
 from kitchen_sim.world import KitchenWorld, Pose
 
 
@@ -19,13 +19,13 @@ def _poses(world: KitchenWorld):
 @pytest.mark.parametrize("name", ["coffee-on", "open-fridge"])
 def test_scalar_and_numpy_sight_lines_are_the_same_bits(world_factory, name):
     world = world_factory(name)
-    targets = [Target(k, oid, world.objects[oid].uid, oid, world.objects[oid].samples)
-               for k, oid in enumerate(world._order)]
+    targets = TargetSet([Target(k, oid, world.objects[oid].uid, oid, world.objects[oid].samples)
+                         for k, oid in enumerate(world._order)])
     drawn = 0
     for pose in _poses(world):
         eye = world.eye(pose)
         vector = _vector_lines(world.camera, eye, pose.heading, targets)
-        scalar = [_scalar_lines(world.camera, eye, pose.heading, t) for t in targets]
+        scalar = [_scalar_lines(world.camera, eye, pose.heading, t) for t in targets.targets]
         assert scalar == vector, pose
         drawn += sum(line is not None for line in scalar)
     assert drawn > 1000
