@@ -7,7 +7,10 @@ fixed-step simulation for dropped objects. Answers are cached per grid cell, hea
 a dictionary look-up, and a changed world never sees a stale answer. Behind that sits a second
 cache keyed only by what can matter to the answer: the doors, the movable bodies whose boxes meet
 the query's region (`kitchen_sim.regions`) and, for a drop, the object dropped. A world that
-differs only by an object moved elsewhere, or held, asks PyBullet nothing new.
+differs only by an object moved elsewhere, or held, asks PyBullet nothing new. A percept that must
+be recomputed is then assembled object by object (`kitchen_sim.sightlines`): each object's sighting
+is cached under its own place and the movable bodies near the rays to it, so PyBullet casts only
+the rays that a moved object can change.
 """
 
 from __future__ import annotations
@@ -57,9 +60,12 @@ ROUND = 5
 #: the robot. Bullet's defaults (1 dynamic, 2 static) are overridden on every body.
 GROUP_STATIC, GROUP_MOVABLE, GROUP_ROBOT = 8, 16, 32
 RAY_MASK = GROUP_STATIC | GROUP_MOVABLE
-#: Dynamics pairs: a body at rest pairs only with movable things, so that while a dropped object
-#: settles the solver sees its contacts and not every resting pair of the kitchen (the room alone
-#: would cost more than half of each step). Queries (closest points, rays) ignore these masks.
+#: Dynamics pairs: PyBullet pairs two bodies when either one's mask admits the other's group (its
+#: default filter mode is OR). Static structure never pairs with itself, so while a dropped object
+#: settles the solver does not see every resting pair of the kitchen (the room alone would cost
+#: more than half of each step); movable bodies at rest still pair with what they touch, about a
+#: third of an idle step, but masks that stop that move some settled poses in the last digits.
+#: Queries (closest points, rays) ignore these masks.
 #: Bit 1 is the group PyBullet gives a ray, which a body's mask must admit for rays to hit it.
 RAY_GROUP = 1
 MASK_RESTING = GROUP_MOVABLE | RAY_GROUP
