@@ -107,7 +107,7 @@ class Outcome:
 
 
 _UNKNOWN = object()
-"""Marks a sight line whose rays have not been cast in this world yet."""
+"""Marks an object whose sighting is not cached yet."""
 _ORDER = operator.attrgetter("order")
 
 # Moves and turns are most steps; outcomes are immutable, so these two are shared.
@@ -181,8 +181,8 @@ class KitchenWorld:
         # Per object (see `kitchen_sim.sightlines`): its sight lines from a pose, and what their rays saw.
         # Keys hold a pose as a plain tuple: the garbage collector stops tracking plain tuples of
         # numbers, never named ones, and these caches grow for as long as the world lives.
-        self._static_lines: dict[Pose, list[SightLines]] = {}
-        self._movable_lines: dict[tuple[Pose, int], SightLines | None] = {}
+        self._static_lines: dict[tuple[int, int, int], list[SightLines]] = {}
+        self._movable_lines: dict[tuple[tuple[int, int, int], int], SightLines | None] = {}
         self._seen: dict[tuple[Any, ...], float | None] = {}
         self.queries: Counter[str] = Counter()
         # Never reset, so a token is never reused for another view, even across invalidate_caches.
@@ -541,13 +541,13 @@ class KitchenWorld:
         if not self.cache:
             found = sight_lines(camera, eye, heading, self._all_targets)
             return sorted((line for line in found if line is not None), key=_ORDER)
-        static = self._static_lines.get(pose)
+        at = tuple(pose)
+        static = self._static_lines.get(at)
         if static is None:
             found = sight_lines(camera, eye, heading, self._static_targets)
-            static = self._static_lines[pose] = [line for line in found if line is not None]
+            static = self._static_lines[at] = [line for line in found if line is not None]
         movable = self._movable_lines
         targets = self._movable_targets if near is None else [t for t in self._movable_targets if t.key in near]
-        at = tuple(pose)
         missing = [t for t in targets if (at, t.key) not in movable]
         for target, line in zip(missing, sight_lines(camera, eye, heading, TargetSet(missing)), strict=True):
             movable[at, target.key] = line
