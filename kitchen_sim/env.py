@@ -70,6 +70,8 @@ _ROTATE = {int(Actions.RotateLeft): 1, int(Actions.RotateRight): -1}
 _MOVE_SIGN = {int(Actions.MoveAhead): (1, 0), int(Actions.MoveBack): (-1, 0), int(Actions.MoveRight): (0, -1),
               int(Actions.MoveLeft): (0, 1)}
 _DROP = int(Actions.DropHandObject)
+_SUBGOAL = 4
+"""Where a state key (`KitchenEnv._state_key`) holds the sub-goal."""
 _NAMES = tuple(a.name for a in ACTIONS)
 """Action names by index: an Enum's ``name`` is a Python-level property."""
 _CAPABILITY = {Actions.PickupObject: "pickupable", Actions.OpenObject: "openable", Actions.CloseObject: "openable",
@@ -217,6 +219,19 @@ class KitchenEnv(gymnasium.Env):
         # and the transition table holds one per transition.
         i, j, heading = self.world.pose
         return (i, j, heading, self.world.signature, self.subgoal)
+
+    @staticmethod
+    def unpack_key(key: tuple[int, ...]) -> tuple[Pose, int, int]:
+        """Split a state key (the table's, and the planner's) into pose, world signature and sub-goal.
+
+        Args:
+            key: A key as the env builds it.
+
+        Returns:
+            ``(pose, signature, subgoal)``.
+        """
+        i, j, heading, signature, subgoal = key
+        return Pose(i, j, heading), signature, subgoal
 
     def get_state(self) -> dict[str, Any]:
         """Return a JSON-serialisable snapshot: the world's, plus the task's progress.
@@ -366,7 +381,7 @@ class KitchenEnv(gymnasium.Env):
 
     def _replay(self, hit: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         self.world.restore(hit.signature, hit.pose)
-        self.subgoal = hit.key[4]
+        self.subgoal = hit.key[_SUBGOAL]
         self._key = hit.key
         return hit.obs.copy(), hit.reward, hit.terminated, False, dict(hit.info)
 

@@ -23,6 +23,7 @@ import numpy as np
 from kitchen_sim.actions import ACTIONS, Actions
 from kitchen_sim.bullet import pybullet
 from kitchen_sim.env import KitchenEnv
+from kitchen_sim.sightlines import RAY_OVERSHOOT
 from kitchen_sim.visibility import HEADING_VECTORS
 from kitchen_sim.world import GROUP_STATIC, Pose
 
@@ -60,12 +61,6 @@ class Plan:
                 "expanded": self.expanded}
 
 
-def _unpack(key: tuple[Any, ...]) -> tuple[Pose, int, int]:
-    """Split an env state key (see `KitchenEnv._state_key`) into pose, world signature and sub-goal."""
-    i, j, heading, sig, subgoal = key
-    return Pose(i, j, heading), sig, subgoal
-
-
 class _Searcher:
     """Drives a KitchenEnv to arbitrary states, cheaply when only the pose differs."""
 
@@ -81,7 +76,7 @@ class _Searcher:
             self.snapshots[sig] = self.env.world.get_state()
 
     def goto(self, key: tuple[Any, ...]) -> None:
-        pose, sig, subgoal = _unpack(key)
+        pose, sig, subgoal = KitchenEnv.unpack_key(key)
         env = self.env
         env.world.restore(sig, pose)
         env.subgoal = subgoal
@@ -110,13 +105,13 @@ def _relaxed_goal_poses(env: KitchenEnv, object_type: str) -> set[Pose]:
             index = np.flatnonzero(mask)
             if not index.size:
                 continue
-            ahead = eye + (points[index] - eye) * (1.0 + 0.02 / dist[index, None])
+            ahead = eye + (points[index] - eye) * (1.0 + RAY_OVERSHOOT / dist[index, None])
             rays = pybullet.rayTestBatch([eye.tolist()] * len(index), ahead.tolist(),
                                          collisionFilterMask=GROUP_STATIC, physicsClientId=world.client)
             # Movable things (doors, small objects) are ignored, so a ray that reaches nothing static
             # before the target's sample point counts as clear.
             for k, ray in zip(index, rays, strict=True):
-                if ray[0] == owners[k] or ray[0] < 0 or ray[2] >= 1.0 / (1.0 + 0.02 / dist[k]) - 1e-6:
+                if ray[0] == owners[k] or ray[0] < 0 or ray[2] >= 1.0 / (1.0 + RAY_OVERSHOOT / dist[k]) - 1e-6:
                     poses.add(pose)
                     break
     return poses
@@ -167,7 +162,7 @@ def plan(
     start = env._key
     if heuristic:
         bounds = [_pose_distances(env, _relaxed_goal_poses(env, g.object_type)) for g in env.task]
-        initial = search.snapshots[_unpack(start)[1]]["bodies"]
+        initial = search.snapshots[KitchenEnv.unpack_key(start)[1]]["bodies"]
         moved: dict[tuple[int, int], bool] = {}
 
     def goal_moved(sig: int, subgoal: int) -> bool:
@@ -184,7 +179,7 @@ def plan(
     def bound(key: tuple[Any, ...]) -> float:
         if not heuristic:
             return 0
-        pose, sig, subgoal = _unpack(key)
+        pose, sig, subgoal = KitchenEnv.unpack_key(key)
         remaining = len(env.task) - subgoal
         if not remaining:
             return 0
@@ -223,4 +218,4 @@ def plan(
         keys.append(node)
     actions.reverse()
     keys.reverse()
-    return Plan(env.world.name, tuple(actions), tuple(_unpack(k)[0] for k in keys), expanded)
+    return Plan(env.world.name, tuple(actions), tuple(KitchenEnv.unpack_key(k)[0] for k in keys), expanded)

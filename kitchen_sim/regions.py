@@ -1,10 +1,11 @@
 """Regions of space that a physics answer can depend on, for keying caches by what is nearby.
 
 A collision check, a visibility query or a drop only involves bodies inside a bounded region: the
-robot's footprint, the camera's view volume (its pyramid, cut to the longest ray), the column below
-the release point. A movable body whose bounding box misses that region cannot change the answer,
-so caches key an answer by the region's movable bodies alone, and a ball dropped across the room
-does not make every other pose a new question for PyBullet. Every region here is conservative: it contains the true one.
+robot's footprint, the camera's view volume (its pyramid, cut to the longest ray), the column
+below the release point. A movable body whose bounding box misses that region cannot change the
+answer, so caches key an answer by the region's movable bodies alone, and a ball dropped across
+the room does not make every other pose a new question for PyBullet. Every region here is
+conservative: it contains the true one.
 """
 
 from __future__ import annotations

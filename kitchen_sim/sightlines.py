@@ -68,24 +68,35 @@ class Target(NamedTuple):
 
 
 class TargetSet:
-    """Objects to draw sight lines to, with their sample points stacked once for numpy.
+    """Objects to draw sight lines to, with their sample points stacked, once, for numpy.
 
     Args:
         targets: The objects, in any order.
+
+    Attributes:
+        targets: The objects.
     """
 
-    __slots__ = ("targets", "points", "owners", "centres")
+    __slots__ = ("targets", "_stacked")
 
     def __init__(self, targets: Sequence[Target]) -> None:
         self.targets = tuple(targets)
-        if len(self.targets) > SCALAR_TARGETS:
-            self.points = np.vstack([t.samples for t in self.targets])
-            self.owners = np.repeat(np.arange(len(self.targets)), [len(t.samples) for t in self.targets])
-            self.centres = np.array([t.samples[0] for t in self.targets])
+        self._stacked: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     def __len__(self) -> int:
         """Return the number of objects."""
         return len(self.targets)
+
+    def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return every sample point (N, 3), the index of its object (N,), and the objects' centres (M, 3).
+
+        Stacked on first use only: the sets drawn in plain Python never need it.
+        """
+        if self._stacked is None:
+            samples = [t.samples for t in self.targets]
+            self._stacked = (np.vstack(samples), np.repeat(np.arange(len(samples)), [len(p) for p in samples]),
+                             np.array([p[0] for p in samples]))
+        return self._stacked
 
 
 def sight_lines(camera: Camera, eye: np.ndarray, heading: int, targets: TargetSet) -> list[SightLines | None]:
@@ -107,7 +118,7 @@ def sight_lines(camera: Camera, eye: np.ndarray, heading: int, targets: TargetSe
 
 def _vector_lines(camera: Camera, eye: np.ndarray, heading: int, targets: TargetSet) -> list[SightLines | None]:
     """`sight_lines` with numpy, for many objects at once."""
-    points, owners = targets.points, targets.owners
+    points, owners, centres = targets.stacked()
     mask, dist = camera.in_view(eye, heading, points)
     index = np.flatnonzero(mask)
     found: list[SightLines | None] = [None] * len(targets)
@@ -121,25 +132,24 @@ def _vector_lines(camera: Camera, eye: np.ndarray, heading: int, targets: Target
     ends = eye + (points[index] - eye) * (1.0 + RAY_OVERSHOOT / dist[index, None])
     lo = np.minimum(np.minimum.reduceat(ends, starts), eye) - MARGIN
     hi = np.maximum(np.maximum.reduceat(ends, starts), eye) + MARGIN
-    d = targets.centres[seen] - eye
-    norms = np.maximum(np.sqrt(np.einsum("ij,ij->i", d, d)), 1e-12)
-    angles = np.arccos(np.clip(d @ camera.axes(heading)[0] / norms, -1.0, 1.0))
+    ex, ey, ez = eye.tolist()
+    forward = camera.frame(heading)[0]
+    angles = [_angle(cx - ex, cy - ey, cz - ez, forward) for cx, cy, cz in centres[seen].tolist()]
     all_ends = [tuple(p) for p in ends.tolist()]
     distances = dist[index].tolist()
     bounds = [*starts.tolist(), len(index)]
-    for k, (target, angle, low, high) in enumerate(zip(seen.tolist(), angles.tolist(), lo.tolist(), hi.tolist(),
-                                                       strict=True)):
+    for k, (target, angle, low, high) in enumerate(zip(seen.tolist(), angles, lo.tolist(), hi.tolist(), strict=True)):
         t = targets.targets[target]
         a, b = bounds[k], bounds[k + 1]
         found[target] = SightLines(t.order, t.object_id, t.uid, t.key, tuple(distances[a:b]), tuple(all_ends[a:b]),
-                                   (tuple(low), tuple(high)), round(angle, 6))
+                                   (tuple(low), tuple(high)), angle)
     return found
 
 
 def _scalar_lines(camera: Camera, eye: np.ndarray, heading: int, target: Target) -> SightLines | None:
     """`sight_lines` for one object in plain Python, which beats numpy's call overhead on nine points.
 
-    The arithmetic follows the vectorised path's: the same products, in the order numpy sums them.
+    The arithmetic is `Camera.in_view`'s, operation for operation, so both paths give the same bits.
     """
     ex, ey, ez = eye.tolist()
     (f0, f1, f2), (l0, l1, l2), (u0, u1, u2) = camera.frame(heading)
@@ -150,7 +160,7 @@ def _scalar_lines(camera: Camera, eye: np.ndarray, heading: int, target: Target)
         dx, dy, dz = px - ex, py - ey, pz - ez
         forward = dx * f0 + dy * f1 + dz * f2
         limit = forward * tan_half
-        dist = math.sqrt((dx * dx + dz * dz) + dy * dy)
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         if (forward > 1e-6 and abs(dx * l0 + dy * l1 + dz * l2) <= limit
                 and abs(dx * u0 + dy * u1 + dz * u2) <= limit and dist <= reach):
             rows.append((dist, k, dx, dy, dz))
@@ -164,14 +174,20 @@ def _scalar_lines(camera: Camera, eye: np.ndarray, heading: int, target: Target)
     xs, ys, zs = zip(*ends, strict=True)
     box = ((min(*xs, ex) - MARGIN, min(*ys, ey) - MARGIN, min(*zs, ez) - MARGIN),
            (max(*xs, ex) + MARGIN, max(*ys, ey) + MARGIN, max(*zs, ez) + MARGIN))
-    cx, cy, cz = points[0][0] - ex, points[0][1] - ey, points[0][2] - ez
-    norm = max(math.sqrt((cx * cx + cz * cz) + cy * cy), 1e-12)
-    angle = math.acos(max(-1.0, min(1.0, (cx * f0 + cy * f1 + cz * f2) / norm)))
+    (cx, cy, cz) = points[0]
+    angle = _angle(cx - ex, cy - ey, cz - ez, (f0, f1, f2))
     return SightLines(target.order, target.object_id, target.uid, target.key, tuple(r[0] for r in rows),
-                      tuple(ends), box, round(angle, 6))
+                      tuple(ends), box, angle)
 
 
-def cast(client: int, eye: np.ndarray, lines: Sequence[SightLines], mask: int) -> list[float | None]:
+def _angle(dx: float, dy: float, dz: float, forward: tuple[float, float, float]) -> float:
+    """Radians, rounded, between the view direction and an offset from the eye (both paths use this)."""
+    norm = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-12)
+    cosine = (dx * forward[0] + dy * forward[1] + dz * forward[2]) / norm
+    return round(math.acos(max(-1.0, min(1.0, cosine))), 6)
+
+
+def cast_rays(client: int, eye: np.ndarray, lines: Sequence[SightLines], mask: int) -> list[float | None]:
     """Cast the rays of some sight lines and return, per object, the distance it is seen at.
 
     The nearest point of every object is tried first; only the objects it does not settle cast their
@@ -195,8 +211,8 @@ def cast(client: int, eye: np.ndarray, lines: Sequence[SightLines], mask: int) -
         hits = pybullet.rayTestBatch([start] * len(rays), [lines[k].ends[r] for k, r in rays],
                                      collisionFilterMask=mask, physicsClientId=client)
         for (k, r), hit in zip(rays, hits, strict=True):
-            d = lines[k].distances[r]
-            if hit[0] == lines[k].uid and (best[k] is None or d < best[k]):
+            d, current = lines[k].distances[r], best[k]
+            if hit[0] == lines[k].uid and (current is None or d < current):
                 best[k] = d
 
     shoot([(k, 0) for k in range(len(lines))])

@@ -122,11 +122,16 @@ class Camera:
             forward, left, up = self.axes(heading)
             ahead = forward * self._tan_half
             planes = (ahead - left, ahead + left, ahead - up, ahead + up)
-            normals.append(tuple(tuple(float(v) for v in n) for n in planes))
+            normals.append(tuple((float(n[0]), float(n[1]), float(n[2])) for n in planes))
         return tuple(normals)
 
     def in_view(self, eye: np.ndarray, heading: int, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return which points lie in the field of view and range, and their distances.
+
+        The arithmetic is element-wise and written out term by term, never a matrix product or a
+        reduction, whose rounding depends on the BLAS kernel and on how many rows there are: plain
+        Python doing the same operations in the same order (`kitchen_sim.sightlines`) gets the same
+        bits, on any machine.
 
         Args:
             eye: Camera position (3,).
@@ -137,17 +142,15 @@ class Camera:
             A boolean mask (N,) and the distances (N,).
         """
         d = points - eye
-        # One product gives the forward, left and up coordinates of every point.
-        forward, left, up = (d @ self._frames[heading]).T
-        dist = np.sqrt(np.einsum("ij,ij->i", d, d))
+        dx, dy, dz = d[:, 0], d[:, 1], d[:, 2]
+        (f0, f1, f2), (l0, l1, l2), (u0, u1, u2) = self.frame(heading)
+        forward = dx * f0 + dy * f1 + dz * f2
+        left = dx * l0 + dy * l1 + dz * l2
+        up = dx * u0 + dy * u1 + dz * u2
+        dist = np.sqrt(dx * dx + dy * dy + dz * dz)
         limit = forward * self._tan_half
         mask = (forward > 1e-6) & (np.abs(left) <= limit) & (np.abs(up) <= limit) & (dist <= self.visibility_distance)
         return mask, dist
-
-    @functools.cached_property
-    def _frames(self) -> tuple[np.ndarray, ...]:
-        """Per heading, the (3, 3) matrix whose columns are the forward, left and up axes."""
-        return tuple(np.column_stack(self.axes(h)) for h in range(len(HEADING_VECTORS)))
 
     def frame(self, heading: int) -> tuple[tuple[float, float, float], ...]:
         """Return the forward, left and up unit vectors at a heading, as plain floats.
@@ -162,7 +165,8 @@ class Camera:
 
     @functools.cached_property
     def _float_frames(self) -> tuple[tuple[tuple[float, float, float], ...], ...]:
-        return tuple(tuple(tuple(float(v) for v in axis) for axis in self.axes(h)) for h in range(len(HEADING_VECTORS)))
+        return tuple(tuple((float(a[0]), float(a[1]), float(a[2])) for a in self.axes(h))
+                     for h in range(len(HEADING_VECTORS)))
 
     @property
     def tan_half_fov(self) -> float:

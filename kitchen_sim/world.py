@@ -21,7 +21,7 @@ import math
 import operator
 import os
 from collections import Counter, deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -34,7 +34,7 @@ from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
 from kitchen_sim.paths import assets_dir
 from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
-from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast, sight_lines
+from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast_rays, sight_lines
 from kitchen_sim.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
 from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
 
@@ -181,8 +181,8 @@ class KitchenWorld:
         # Per object (see `kitchen_sim.sightlines`): its sight lines from a pose, and what their rays saw.
         # Keys hold a pose as a plain tuple: the garbage collector stops tracking plain tuples of
         # numbers, never named ones, and these caches grow for as long as the world lives.
-        self._static_lines: dict[tuple[int, int, int], list[SightLines]] = {}
-        self._movable_lines: dict[tuple[tuple[int, int, int], int], SightLines | None] = {}
+        self._static_lines: dict[tuple[int, ...], tuple[SightLines, ...]] = {}
+        self._movable_lines: dict[tuple[tuple[int, ...], str | int], SightLines | None] = {}
         self._seen: dict[tuple[Any, ...], float | None] = {}
         self.queries: Counter[str] = Counter()
         # Never reset, so a token is never reused for another view, even across invalidate_caches.
@@ -508,9 +508,10 @@ class KitchenWorld:
     def _compute_percept(self, pose: Pose, near: tuple[int, ...] | None = None) -> Percept:
         """Ask PyBullet what is visible from a pose, leaving out the held object.
 
-        Caching, each object's answer is kept under its place, the doors and the movable bodies its rays
-        pass near, and PyBullet casts only the rays whose answer is not known. ``near`` holds the tokens
-        of the movable bodies that may be in view (None: any may be); no other body can meet a ray.
+        With the cache on, each object's sighting is kept under its place, the doors and the movable
+        bodies near its rays, and PyBullet casts only the rays whose answer is not known. ``near`` holds
+        the tokens of the movable bodies that may be in view (None: any may be); no other body can meet
+        a ray. A query is counted when PyBullet casts at least one ray.
         """
         eye = self.eye(pose)
         lines = self._sight_lines(pose, eye, near)
@@ -519,20 +520,21 @@ class KitchenWorld:
             doors, known = self._doors_sig, self._seen
             at = tuple(pose)
             keys = [(at, line.key, doors, overlapping(bodies, line.box)) for line in lines]
-            seen = [known.get(key, _UNKNOWN) for key in keys]
+            seen: list[Any] = [known.get(key, _UNKNOWN) for key in keys]
             asked = [k for k, d in enumerate(seen) if d is _UNKNOWN]
             if asked:
                 self.queries["percept"] += 1
-                for k, d in zip(asked, cast(self._client, eye, [lines[k] for k in asked], RAY_MASK), strict=True):
+                cast = cast_rays(self._client, eye, [lines[k] for k in asked], RAY_MASK)
+                for k, d in zip(asked, cast, strict=True):
                     seen[k] = known[keys[k]] = d
         else:
-            self.queries["percept"] += 1
-            seen = cast(self._client, eye, lines, RAY_MASK)
+            self.queries["percept"] += bool(lines)
+            seen = cast_rays(self._client, eye, lines, RAY_MASK)
         sightings = tuple(Sighting(line.object_id, round(d, 6), line.angle)
                           for line, d in zip(lines, seen, strict=True) if d is not None)
         return Percept(sightings, tuple(s.object_id for s in sightings if s.distance <= self.reach_distance))
 
-    def _sight_lines(self, pose: Pose, eye: np.ndarray, near: tuple[int, ...] | None) -> list[SightLines]:
+    def _sight_lines(self, pose: Pose, eye: np.ndarray, near: tuple[int, ...] | None) -> Sequence[SightLines]:
         """The sight lines from a pose to every object but the held one, in id order.
 
         Objects that never move have theirs cached per pose; movable ones per pose and body pose.
@@ -545,14 +547,14 @@ class KitchenWorld:
         static = self._static_lines.get(at)
         if static is None:
             found = sight_lines(camera, eye, heading, self._static_targets)
-            static = self._static_lines[at] = [line for line in found if line is not None]
+            static = self._static_lines[at] = tuple(line for line in found if line is not None)
         movable = self._movable_lines
         targets = self._movable_targets if near is None else [t for t in self._movable_targets if t.key in near]
         missing = [t for t in targets if (at, t.key) not in movable]
         for target, line in zip(missing, sight_lines(camera, eye, heading, TargetSet(missing)), strict=True):
             movable[at, target.key] = line
         lines = [line for t in targets if (line := movable[at, t.key]) is not None]
-        return sorted(static + lines, key=_ORDER) if lines else static
+        return sorted((*static, *lines), key=_ORDER) if lines else static
 
     def _refresh_samples(self) -> None:
         c = self._client
@@ -564,10 +566,10 @@ class KitchenWorld:
             samples = sample_points(corners[:, 0], corners[:, 1])
             for obj, points in zip(changing, samples, strict=True):
                 obj.samples, obj.center = points, points[0]
-        tokens = {obj.id: self._intern("body", (obj.id, self._body_poses[obj.id])) for obj in changing
-                  if obj.pickupable}
-        self._bodies = tuple((tokens[obj.id], box) for obj, box in zip(changing, boxes, strict=True)
-                             if obj.pickupable)
+        movable = [(obj, box) for obj, box in zip(changing, boxes, strict=True) if obj.pickupable]
+        tokens = {obj.id: self._intern("body", (obj.id, self._body_poses[obj.id])) for obj, _ in movable}
+        self._bodies = tuple((tokens[obj.id], box) for obj, box in movable)
+        # Objects that never move are drawn from the samples taken at load, for as long as the world lives.
         if not self._sampled:
             self._static_targets = TargetSet([Target(k, oid, self.objects[oid].uid, oid, self.objects[oid].samples)
                                               for k, oid in enumerate(self._order) if oid not in self._movable])

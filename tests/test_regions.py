@@ -60,8 +60,9 @@ def test_view_volume_drops_boxes_behind_beside_or_beyond_the_view():
         (4, ((2.5, -0.1, 0.0), (2.7, 0.1, 0.2))),    # ahead, out of reach
         (5, ((0.5, -0.1, 2.0), (0.7, 0.1, 2.2))),    # above the view: its top plane tilts down by 15 degrees
         (6, ((-0.3, -0.3, 0.0), (0.3, 0.3, 0.4))),   # under the robot: the steepest rays reach it
+        (7, ((1.0, -3.0, 0.5), (1.1, 3.0, 0.6))),    # a rail across the view: every corner outside it
     )
-    assert in_view_volume(boxes, eye, normals, 2.02) == (1, 6)
+    assert in_view_volume(boxes, eye, normals, 2.02) == (1, 6, 7)
     # Seen from the opposite heading, only the box behind is ahead; the one underneath is still in view.
     assert in_view_volume(boxes, eye, camera.side_normals(2), 2.02) == (2, 6)
 

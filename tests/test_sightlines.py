@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pybullet
 import pytest
 
 from kitchen_sim import sightlines
 from kitchen_sim.sightlines import Target, TargetSet, _scalar_lines, _vector_lines
+from kitchen_sim.visibility import Camera, sample_points
 from kitchen_sim.world import KitchenWorld, Pose
 
 
@@ -29,6 +31,30 @@ def test_scalar_and_numpy_sight_lines_are_the_same_bits(world_factory, name):
         assert scalar == vector, pose
         drawn += sum(line is not None for line in scalar)
     assert drawn > 1000
+
+
+@pytest.mark.parametrize("fov", [30.0, 90.0, 150.0, 179.9])
+@pytest.mark.parametrize("pitch", [0.0, 30.0, 89.0])
+def test_scalar_and_numpy_sight_lines_agree_on_random_boxes(fov, pitch):
+    # Boxes on a 5 cm grid put many sample points exactly on the field of view's edges, where the
+    # two paths would disagree if their arithmetic differed in the last bit.
+    rng = np.random.default_rng(int(fov * 10 + pitch))
+    camera = Camera(fov_deg=fov, pitch_deg=pitch)
+    drawn = 0
+    for trial in range(100):
+        n = int(rng.integers(3, 12))
+        lo = np.column_stack([rng.uniform(-3, 3, (n, 2)), rng.uniform(-0.5, 2.0, n)])
+        hi = lo + rng.uniform(0.02, 0.8, (n, 3))
+        if trial % 2:
+            lo, hi = np.round(lo * 20) / 20, np.round(hi * 20) / 20 + 0.05
+        samples = sample_points(lo, hi)
+        targets = TargetSet([Target(k, str(k), k, str(k), samples[k]) for k in range(n)])
+        eye = np.array([rng.integers(-8, 8) * 0.25, rng.integers(-8, 8) * 0.25, camera.height])
+        heading = int(rng.integers(4))
+        scalar = [_scalar_lines(camera, eye, heading, t) for t in targets.targets]
+        assert _vector_lines(camera, eye, heading, targets) == scalar, (trial, eye, heading)
+        drawn += sum(line is not None for line in scalar)
+    assert drawn > 0
 
 
 def _rays_cast(monkeypatch) -> list[int]:
