@@ -463,18 +463,19 @@ class KitchenWorld:
             The percept.
         """
         pose = pose or self.pose
+        # One step asks for the same percept several times (target choice, the action, the reward);
+        # even uncached, physics answers it once.
+        last_pose, last_geom, last = self._last_percept
+        if pose == last_pose and self._geom_sig == last_geom:
+            return last
         key = (tuple(pose), self._geom_sig)
-        if key == self._last_percept[0]:
-            return self._last_percept[1]
         if not self.cache:
             hit = self._with_held(self._compute_percept(pose), -1)
         else:
             hit = self._percept_cache.get(key)
             if hit is None:
                 hit = self._percept_cache[key] = self._local_percept(pose)
-        # One step asks for the same percept several times (target choice, the action, the reward);
-        # even uncached, physics answers it once.
-        self._last_percept = (key, hit)
+        self._last_percept = (pose, self._geom_sig, hit)
         return hit
 
     def _local_percept(self, pose: Pose) -> Percept:
@@ -577,7 +578,7 @@ class KitchenWorld:
                                       for k, oid in enumerate(self._order) if oid in tokens and oid != self.held)
         # Uncached, every percept draws every line at once.
         self._all_targets = TargetSet(self._static_targets.targets + self._movable_targets)
-        self._last_percept: tuple[Any, Any] = (None, None)
+        self._last_percept: tuple[Any, Any, Any] = (None, None, None)
         self._sampled = True
 
     # -- signatures ----------------------------------------------------------------------------
