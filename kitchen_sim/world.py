@@ -337,7 +337,17 @@ class KitchenWorld:
                                                  physicsClientId=self._client)
 
     def invalidate_caches(self) -> None:
-        """Forget every cached answer: call after moving bodies directly through PyBullet."""
+        """Forget every cached answer: call after moving bodies directly through PyBullet.
+
+        The movable bodies' poses and the doors' angles are read back from PyBullet, so snapshots
+        and signatures describe the world as it now is; states recorded before stay restorable.
+        """
+        c = self._client
+        for name in self._movable:
+            self._set_body_pose(name, *pybullet.getBasePositionAndOrientation(self._uid_of(name), physicsClientId=c))
+        for name in self._openable:
+            obj = self.objects[name]
+            self._set_joint(name, pybullet.getJointState(obj.uid, obj.door_joint, physicsClientId=c)[0], obj)
         self._collide_cache.clear()
         self._percept_cache.clear()
         self._collide_local.clear()
@@ -350,7 +360,6 @@ class KitchenWorld:
         self._reach_cache.clear()
         self._derived.clear()
         self._sampled = False
-        self._records.clear()
         self._changed()
 
     def sync_robot(self) -> None:
@@ -845,17 +854,16 @@ class KitchenWorld:
         positions = tuple(self._body_poses[name] for name in self._movable)
         joints = tuple(self._joints[k] for k in self._openable)
         self._geom_sig = self._intern("geometry", (joints, self.held, positions))
-        if self._geom_sig in self._derived:
-            self._load_derived(self._geom_sig)
-        else:
-            self._refresh_samples()
-            self._doors_sig = self._intern("doors", joints)
-            self._derived[self._geom_sig] = (
-                {k: (o.samples, o.center) for k, o in self.objects.items()}, self._movable_targets,
-                self._all_targets, self._bodies, self._doors_sig)
+        self._load_derived(self._geom_sig)
         self._update_switches()
 
     def _load_derived(self, geom: int) -> None:
+        """Take the data derived from a geometry's bodies, deriving it from PyBullet the first time."""
+        if geom not in self._derived:
+            self._refresh_samples()
+            self._doors_sig = self._intern("doors", tuple(self._joints[k] for k in self._openable))
+            self._derived[geom] = ({k: (o.samples, o.center) for k, o in self.objects.items()},
+                                   self._movable_targets, self._all_targets, self._bodies, self._doors_sig)
         per_object, self._movable_targets, self._all_targets, self._bodies, self._doors_sig = self._derived[geom]
         for k, (samples, center) in per_object.items():
             self.objects[k].samples, self.objects[k].center = samples, center

@@ -310,3 +310,22 @@ def test_kitchens_are_furnished_and_use_the_seed_types_as_distractors():
         assert len(types) >= 13, (name, types)
         seen |= types
     assert seen == set(OBJECT_TYPES)
+
+
+def test_invalidate_caches_reads_back_bodies_moved_through_pybullet(world_factory):
+    world = world_factory("grab-apple")
+    fresh = world_factory("grab-apple", cache=False)
+    start = world.get_state()
+    uid = world.objects["apple"].uid
+    pybullet.resetBasePositionAndOrientation(uid, (1.0, 1.0, 1.0), (0.0, 0.0, 0.0, 1.0), physicsClientId=world.client)
+    world.invalidate_caches()
+    moved = world.get_state()
+    assert moved["bodies"]["apple"]["position"] == [1.0, 1.0, 1.0]
+    fresh.set_state(moved)
+    poses = [Pose(i, j, h) for i, j in sorted(world.reachable_cells()) for h in range(4)][::5]
+    assert [world.percept(p) for p in poses] == [fresh.percept(p) for p in poses]
+    # The start was recorded before the move, and is still restorable.
+    world.reset()
+    assert world.get_state() == start
+    position = pybullet.getBasePositionAndOrientation(uid, physicsClientId=world.client)[0]
+    assert list(position) == pytest.approx(start["bodies"]["apple"]["position"])
