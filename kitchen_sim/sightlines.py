@@ -17,7 +17,7 @@ import numpy as np
 
 from kitchen_sim.bullet import pybullet
 from kitchen_sim.regions import MARGIN, Box
-from kitchen_sim.visibility import Camera
+from kitchen_sim.visibility import Camera, view_angle
 
 RAY_OVERSHOOT = 0.02
 """Metres a visibility ray runs past its sample point, so a point on a surface counts as hit."""
@@ -181,10 +181,8 @@ def _scalar_lines(camera: Camera, eye: np.ndarray, heading: int, target: Target)
 
 
 def _angle(dx: float, dy: float, dz: float, forward: tuple[float, float, float]) -> float:
-    """Radians, rounded, between the view direction and an offset from the eye (both paths use this)."""
-    norm = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-12)
-    cosine = (dx * forward[0] + dy * forward[1] + dz * forward[2]) / norm
-    return round(math.acos(max(-1.0, min(1.0, cosine))), 6)
+    """Radians, rounded as percepts keep them, between the view direction and an offset from the eye."""
+    return round(view_angle(dx, dy, dz, forward), 6)
 
 
 def cast_rays(client: int, eye: np.ndarray, lines: Sequence[SightLines], mask: int) -> list[float | None]:

@@ -191,8 +191,26 @@ class Camera:
         Returns:
             Radians in [0, pi].
         """
-        d = point - eye
-        norm = float(np.linalg.norm(d))
-        if norm == 0:
+        (px, py, pz), (ex, ey, ez) = point.tolist(), eye.tolist()
+        if (px, py, pz) == (ex, ey, ez):
             return 0.0
-        return math.acos(max(-1.0, min(1.0, float(d @ self.axes(heading)[0]) / norm)))
+        return view_angle(px - ex, py - ey, pz - ez, self.frame(heading)[0])
+
+
+def view_angle(dx: float, dy: float, dz: float, forward: tuple[float, float, float]) -> float:
+    """Return the angle between a view direction and an offset from the eye.
+
+    Plain floats, term by term, so every caller gets the same bits (see `Camera.in_view`).
+
+    Args:
+        dx: Offset along x, metres.
+        dy: Offset along y, metres.
+        dz: Offset along z, metres.
+        forward: The unit view direction.
+
+    Returns:
+        Radians in [0, pi] (pi / 2 for a zero offset).
+    """
+    norm = max(math.sqrt(dx * dx + dy * dy + dz * dz), 1e-12)
+    cosine = (dx * forward[0] + dy * forward[1] + dz * forward[2]) / norm
+    return math.acos(max(-1.0, min(1.0, cosine)))

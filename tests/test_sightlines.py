@@ -88,3 +88,13 @@ def test_moving_one_object_recasts_only_the_rays_it_can_change(world_factory, mo
     # The uncached world casts to every object in view from every pose; the cached one only to the
     # apple and the objects whose rays pass near it.
     assert 0 < cached < sum(counts) / 5, (cached, sum(counts))
+
+
+def test_angle_to_measures_from_the_pitched_view_axis():
+    camera = Camera(pitch_deg=30.0)
+    eye = np.array([0.0, 0.0, 1.2])
+    level_ahead = np.array([1.0, 0.0, 1.2])
+    assert camera.angle_to(eye, 0, level_ahead) == pytest.approx(np.radians(30.0))
+    assert camera.angle_to(eye, 0, eye + camera.axes(0)[0]) == pytest.approx(0.0, abs=1e-7)
+    assert camera.angle_to(eye, 2, level_ahead) == pytest.approx(np.radians(150.0))
+    assert camera.angle_to(eye, 0, eye) == 0.0
