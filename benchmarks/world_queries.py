@@ -1,8 +1,11 @@
 """Cost of the PyBullet queries behind one env step: a collision query, a visibility query, a drop.
 
 Collision and visibility are timed uncached (PyBullet answers) against the cached look-up, side by
-side, on every bundled kitchen, over all of its reachable poses. A drop (release, free-space check
-and settling) is timed uncached over the poses where it succeeds, from up to 200 poses.
+side, on every bundled kitchen, over all of its reachable poses. ``moved us`` times visibility again
+from every pose once one object has been lifted by a millimetre: a new world, in which each pose's
+percept is rebuilt from per-object sightings and only the rays near that object are cast again.
+A drop (release, free-space check and settling) is timed uncached over the poses where it
+succeeds, from up to 200 poses.
 
 Run: python benchmarks/world_queries.py
 """
@@ -40,9 +43,17 @@ def _drop_us(world: KitchenWorld, poses: list[Pose]) -> float:
     return total / max(count, 1) * 1e6
 
 
+def _moved_us(world: KitchenWorld, poses: list[Pose]) -> float:
+    """Mean microseconds of a cached percept from each pose after the first movable object is lifted 1 mm."""
+    state = world.get_state()
+    state["bodies"][world._movable[0]]["position"][2] += 0.001
+    world.set_state(state)
+    return _time(world.percept, poses)
+
+
 def main() -> None:
     print(f"{'kitchen':<14}{'poses':>7}{'collide us':>12}{'cached us':>11}{'visible us':>12}{'cached us':>11}"
-          f"{'rays/pose':>11}{'drop us':>10}")
+          f"{'moved us':>10}{'rays/pose':>11}{'drop us':>10}")
     for name in KITCHEN_NAMES:
         world = KitchenWorld(name, cache=False)
         cells = sorted(world.reachable_cells())
@@ -56,11 +67,12 @@ def main() -> None:
             world.collides(cell)
         collide_hit = _time(world.collides, cells)
         visible_hit = _time(world.percept, poses)
+        moved = _moved_us(world, poses)
         rays = sum(len(o.samples) for o in world.objects.values())
         world.cache = False
         drop = _drop_us(world, poses)
         print(f"{name:<14}{len(poses):>7}{collide:>12.1f}{collide_hit:>11.2f}{visible:>12.1f}{visible_hit:>11.2f}"
-              f"{rays:>11}{drop:>10.0f}")
+              f"{moved:>10.1f}{rays:>11}{drop:>10.0f}")
         world.close()
     print("rays/pose is the most a visibility query casts; the field-of-view test culls most before ray casting.")
 
