@@ -453,11 +453,11 @@ class KitchenEnv(gymnasium.Env):
 
     def _view(self, percept: Percept) -> _View:
         """Return what the percept means for the current sub-goal, cached under the percept's token."""
-        key = (percept.token, self.subgoal)
         last = self._last_view
         # Uncached percepts have no token; one step asks twice (reward, info) about the same one.
         if last[0] is percept and last[1] == self.subgoal:
             return last[2]
+        key = (percept.token, self.subgoal)
         hit = self._views.get(key) if percept.token >= 0 else None
         if hit is not None:
             return hit

@@ -477,17 +477,18 @@ class KitchenWorld:
         last_pose, last_geom, last = self._last_percept
         if pose == last_pose and self._geom_sig == last_geom:
             return last
-        key = (tuple(pose), self._geom_sig)
         if not self.cache:
             hit = self._with_held(self._compute_percept(pose), -1)
         else:
+            at = tuple(pose)
+            key = (at, self._geom_sig)
             hit = self._percept_cache.get(key)
             if hit is None:
-                hit = self._percept_cache[key] = self._local_percept(pose)
+                hit = self._percept_cache[key] = self._local_percept(pose, at)
         self._last_percept = (pose, self._geom_sig, hit)
         return hit
 
-    def _local_percept(self, pose: Pose) -> Percept:
+    def _local_percept(self, pose: Pose, at: tuple[int, ...]) -> Percept:
         """The percept from the cache keyed by what is in view: the doors and the movable bodies there.
 
         The held object waits outside every view, so holding it only adds its own sighting.
@@ -495,7 +496,7 @@ class KitchenWorld:
         x, y = self.cell_xy(pose.cell)
         in_view = in_view_volume(self._bodies, (x, y, self.camera.height), self.camera.side_normals(pose.heading),
                                  self._ray_reach)
-        local = (tuple(pose), self._doors_sig, in_view)
+        local = (at, self._doors_sig, in_view)
         base = self._percept_local.get(local)
         if base is None:
             found = self._compute_percept(pose, in_view)
@@ -524,11 +525,11 @@ class KitchenWorld:
         a ray. A query is counted when PyBullet casts at least one ray.
         """
         eye = self.eye(pose)
-        lines = self._sight_lines(pose, eye, near)
+        at = tuple(pose)
+        lines = self._sight_lines(pose, at, eye, near)
         if self.cache:
             bodies = self._bodies if near is None else tuple(b for b in self._bodies if b[0] in near)
             doors, known = self._doors_sig, self._seen
-            at = tuple(pose)
             keys = [(at, line.key, doors, overlapping(bodies, line.box)) for line in lines]
             seen: list[Any] = [known.get(key, _UNKNOWN) for key in keys]
             asked = [k for k, d in enumerate(seen) if d is _UNKNOWN]
@@ -544,7 +545,8 @@ class KitchenWorld:
                           for line, d in zip(lines, seen, strict=True) if d is not None)
         return Percept(sightings, tuple(s.object_id for s in sightings if s.distance <= self.reach_distance))
 
-    def _sight_lines(self, pose: Pose, eye: np.ndarray, near: tuple[int, ...] | None) -> Sequence[SightLines]:
+    def _sight_lines(self, pose: Pose, at: tuple[int, ...], eye: np.ndarray,
+                     near: tuple[int, ...] | None) -> Sequence[SightLines]:
         """The sight lines from a pose to every object but the held one, in id order.
 
         Objects that never move have theirs cached per pose; movable ones per pose and body pose.
@@ -553,7 +555,6 @@ class KitchenWorld:
         if not self.cache:
             found = sight_lines(camera, eye, heading, self._all_targets)
             return sorted((line for line in found if line is not None), key=_ORDER)
-        at = tuple(pose)
         static = self._static_lines.get(at)
         if static is None:
             found = sight_lines(camera, eye, heading, self._static_targets)
