@@ -61,14 +61,14 @@ ROUND = 5
 GROUP_STATIC, GROUP_MOVABLE, GROUP_ROBOT = 8, 16, 32
 RAY_MASK = GROUP_STATIC | GROUP_MOVABLE
 #: Dynamics pairs: PyBullet pairs two bodies when either one's mask admits the other's group (its
-#: default filter mode is OR). Static structure never pairs with itself, so while a dropped object
-#: settles the solver does not see every resting pair of the kitchen (the room alone would cost
-#: more than half of each step); movable bodies at rest still pair with what they touch, about a
-#: third of an idle step, but masks that stop that move some settled poses in the last digits.
-#: Queries (closest points, rays) ignore these masks.
+#: default filter mode is OR). Bodies at rest admit no group but the rays', so they never pair with
+#: each other: while a dropped object settles, the solver and the narrow phase see only the pairs of
+#: the falling body, whose mask admits everything. (Two bodies at rest never exchange forces, and
+#: with the solver run to its full iteration count, see `kitchen_sim.bullet.connect`, their pairs
+#: change no settled pose: they only cost time.) Queries (closest points, rays) ignore these masks.
 #: Bit 1 is the group PyBullet gives a ray, which a body's mask must admit for rays to hit it.
 RAY_GROUP = 1
-MASK_RESTING = GROUP_MOVABLE | RAY_GROUP
+MASK_RESTING = RAY_GROUP
 MASK_FALLING = GROUP_STATIC | GROUP_MOVABLE | GROUP_ROBOT | RAY_GROUP
 
 
@@ -184,6 +184,11 @@ class KitchenWorld:
         self._static_lines: dict[tuple[int, ...], tuple[SightLines, ...]] = {}
         self._movable_lines: dict[tuple[tuple[int, ...], str | int], SightLines | None] = {}
         self._seen: dict[tuple[Any, ...], float | None] = {}
+        # Whether a movable body's box meets a pose's view volume, or a cell's footprint: per pose or
+        # cell, by body token. A token stands for one body in one place, so a body that stays put is
+        # tested once, whatever else moves.
+        self._views_of: dict[tuple[int, ...], dict[int, bool]] = {}
+        self._footprints_of: dict[tuple[int, int], dict[int, bool]] = {}
         self.queries: Counter[str] = Counter()
         # Never reset, so a token is never reused for another view, even across invalidate_caches.
         self._tokens = itertools.count()
@@ -357,6 +362,8 @@ class KitchenWorld:
         self._static_lines.clear()
         self._movable_lines.clear()
         self._seen.clear()
+        self._views_of.clear()
+        self._footprints_of.clear()
         self._reach_cache.clear()
         self._derived.clear()
         self._sampled = False
@@ -391,12 +398,39 @@ class KitchenWorld:
         key = (cell, self._geom_sig)
         hit = self._collide_cache.get(key)
         if hit is None:
-            local = (cell, self._doors_sig, overlapping(self._bodies, shifted(self._robot_box, *self.cell_xy(cell))))
+            local = (cell, self._doors_sig, self._in_footprint(cell))
             hit = self._collide_local.get(local)
             if hit is None:
                 hit = self._collide_local[local] = self._collides_now(cell)
             self._collide_cache[key] = hit
         return hit
+
+    def _in_footprint(self, cell: tuple[int, int]) -> tuple[int, ...]:
+        """The tokens of the movable bodies whose boxes overlap the robot's footprint at a cell."""
+        return self._bodies_meeting(self._footprints_of, cell,
+                                    lambda bodies: overlapping(bodies, shifted(self._robot_box, *self.cell_xy(cell))))
+
+    def _bodies_meeting(self, memos: dict[Any, dict[int, bool]], where: Any,
+                        region_test: Callable[[tuple[tuple[int, Box], ...]], tuple[int, ...]]) -> tuple[int, ...]:
+        """The tokens of the movable bodies that a region test keeps, testing only bodies new to this region.
+
+        Args:
+            memos: Per region, whether each body token met it.
+            where: The region's key (a pose or a cell).
+            region_test: Returns the tokens it keeps of the ``(token, box)`` bodies given.
+
+        Returns:
+            The tokens kept, in the order of `_bodies`.
+        """
+        memo = memos.get(where)
+        if memo is None:
+            memo = memos[where] = {}
+        missing = tuple(body for body in self._bodies if body[0] not in memo)
+        if missing:
+            kept = region_test(missing)
+            for token, _ in missing:
+                memo[token] = token in kept
+        return tuple([token for token, _ in self._bodies if memo[token]])
 
     def _collides_now(self, cell: tuple[int, int]) -> bool:
         self.queries["collision"] += 1
@@ -493,9 +527,7 @@ class KitchenWorld:
 
         The held object waits outside every view, so holding it only adds its own sighting.
         """
-        x, y = self.cell_xy(pose.cell)
-        in_view = in_view_volume(self._bodies, (x, y, self.camera.height), self.camera.side_normals(pose.heading),
-                                 self._ray_reach)
+        in_view = self._in_view(pose, at)
         local = (at, self._doors_sig, in_view)
         base = self._percept_local.get(local)
         if base is None:
@@ -508,6 +540,12 @@ class KitchenWorld:
         if hit is None:
             hit = self._percept_held[held] = self._with_held(base, next(self._tokens))
         return hit
+
+    def _in_view(self, pose: Pose, at: tuple[int, ...]) -> tuple[int, ...]:
+        """The tokens of the movable bodies whose boxes may meet the view volume from a pose (`in_view_volume`)."""
+        x, y = self.cell_xy(pose.cell)
+        return self._bodies_meeting(self._views_of, at, lambda bodies: in_view_volume(
+            bodies, (x, y, self.camera.height), self.camera.side_normals(pose.heading), self._ray_reach))
 
     def _with_held(self, percept: Percept, token: int) -> Percept:
         """Add the held object, seen at distance 0, to a percept computed without it."""

@@ -12,7 +12,7 @@ from kitchen_sim.bullet import pybullet
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.errors import SceneError, SpecError, UnknownKitchenError
 from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene
-from kitchen_sim.world import RAY_MASK, KitchenWorld, Pose
+from kitchen_sim.world import PARK, RAY_MASK, KitchenWorld, Pose
 
 TABLE1 = {"grab-apple": 399, "lights-off": 690, "coffee-on": 532, "open-fridge": 360, "fridge-apple": 399}
 
@@ -226,6 +226,47 @@ def test_same_actions_give_bit_identical_states():
         states.append((json.dumps(env.world.get_state()), trace))
         env.close()
     assert states[0] == states[1]
+
+
+def _holding(state: dict, oid: str, pose: Pose) -> dict:
+    """A snapshot with one object picked up (parked, as `pickup` leaves it) and the robot at a pose."""
+    state = json.loads(json.dumps(state))
+    state["held"], state["pose"] = oid, list(pose)
+    state["states"][oid]["isPickedUp"] = True
+    state["bodies"][oid] = {"position": list(PARK), "orientation": [0.0, 0.0, 0.0, 1.0]}
+    return state
+
+
+def test_a_drop_lands_alike_whatever_the_world_went_through(world_factory):
+    # Bullet's solver used to stop on the residual of every constraint in the world, so where a
+    # dropped object landed depended, rarely and in the last digits, on the drops before it; with
+    # that, a restored snapshot did not always carry on as the original world did.
+    worn = world_factory("grab-apple", cache=False)
+    poses = list(_poses(worn))
+    movable = sorted(k for k, o in worn.objects.items() if o.pickupable)
+    rng = np.random.default_rng(0)
+    dropped = 0
+    for _ in range(400):
+        oid = movable[int(rng.integers(len(movable)))]
+        before = worn.get_state()
+        worn.set_state(_holding(before, oid, poses[int(rng.integers(len(poses)))]))
+        if worn.drop().ok:
+            dropped += 1
+        else:
+            worn.set_state(before)
+    state = worn.get_state()
+    fresh = world_factory("grab-apple", cache=False)
+    fresh.set_state(state)
+    assert dropped > 200 and fresh.get_state() == state
+    landed = {"worn": [], "fresh": []}
+    for oid in movable:
+        for pose in poses[::9]:
+            for name, world in (("worn", worn), ("fresh", fresh)):
+                world.set_state(_holding(state, oid, pose))
+                outcome = world.drop()
+                landed[name].append((outcome.ok, world.get_state()["bodies"][oid]))
+    assert sum(ok for ok, _ in landed["fresh"]) > 500
+    assert landed["worn"] == landed["fresh"]
 
 
 def test_unknown_kitchen_is_a_typed_error():
