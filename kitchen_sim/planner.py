@@ -21,11 +21,12 @@ from typing import Any
 import numpy as np
 
 from kitchen_sim.actions import ACTIONS, Actions
+from kitchen_sim.bodies import GROUP_STATIC
 from kitchen_sim.bullet import pybullet
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.sightlines import RAY_OVERSHOOT
 from kitchen_sim.visibility import HEADING_VECTORS
-from kitchen_sim.world import GROUP_STATIC, Pose
+from kitchen_sim.world import Pose
 
 DEFAULT_MAX_STATES = 400_000
 

@@ -28,48 +28,33 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from kitchen_sim.bullet import connect, pybullet, quiet_stdout
+from kitchen_sim.bodies import (
+    RAY_MASK,
+    ROBOT_HOVER,
+    load_scene,
+)
+from kitchen_sim.bullet import connect, pybullet
 from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION, OPEN_ANGLE, grid_point
 from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
-from kitchen_sim.paths import assets_dir
 from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
+from kitchen_sim.settling import PARK, BodyPose, DoorlessClient, settle
 from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast_rays, sight_lines
 from kitchen_sim.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
 from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
 
 ROBOT_RADIUS = 0.2
-ROBOT_HOVER = 0.005
-"""The base floats this far above the floor, so touching the floor is not a collision."""
 DROP_AHEAD = 0.45
 """Metres in front of the robot's centre where a dropped object is released."""
-SETTLE_STEPS = 24
-SETTLE_DT = 1.0 / 120.0
 DROP_REGION = 0.5
 """Half-side in metres of the column around a release point that a drop can touch while it settles."""
 SWING_STEPS = 9
 """Intermediate door angles checked when a door swings."""
-PARK = (100.0, 100.0, 0.5)
-"""Where held objects wait, far outside any kitchen, out of every query."""
 QUERY_KINDS = ("percept", "collision", "drop")
 """The kinds of PyBullet query that `KitchenWorld.queries` counts."""
 ROUND = 5
 """Decimals kept for settled object poses, so snapshots and signatures are exact."""
 
-#: Collision filter groups: rays see static structure and movable things (small objects, doors), never
-#: the robot. Bullet's defaults (1 dynamic, 2 static) are overridden on every body.
-GROUP_STATIC, GROUP_MOVABLE, GROUP_ROBOT = 8, 16, 32
-RAY_MASK = GROUP_STATIC | GROUP_MOVABLE
-#: Dynamics pairs: PyBullet pairs two bodies when either one's mask admits the other's group (its
-#: default filter mode is OR). Bodies at rest admit no group but the rays', so they never pair with
-#: each other: while a dropped object settles, the solver and the narrow phase see only the pairs of
-#: the falling body, whose mask admits everything. (Two bodies at rest never exchange forces, and
-#: with the solver run to its full iteration count, see `kitchen_sim.bullet.connect`, their pairs
-#: change no settled pose: they only cost time.) Queries (closest points, rays) ignore these masks.
-#: Bit 1 is the group PyBullet gives a ray, which a body's mask must admit for rays to hit it.
-RAY_GROUP = 1
-MASK_RESTING = RAY_GROUP
-MASK_FALLING = GROUP_STATIC | GROUP_MOVABLE | GROUP_ROBOT | RAY_GROUP
 
 
 class Pose(NamedTuple):
@@ -189,6 +174,9 @@ class KitchenWorld:
         # tested once, whatever else moves.
         self._views_of: dict[tuple[int, ...], dict[int, bool]] = {}
         self._footprints_of: dict[tuple[int, int], dict[int, bool]] = {}
+        self._door_boxes_at: dict[int, tuple[tuple[int, Box], ...]] = {}
+        # Drops away from the doors settle here (`kitchen_sim.settling`), made at the first such drop.
+        self._doorless: DoorlessClient | None = None
         self.queries: Counter[str] = Counter()
         # Never reset, so a token is never reused for another view, even across invalidate_caches.
         self._tokens = itertools.count()
@@ -216,14 +204,11 @@ class KitchenWorld:
 
     def _load(self) -> None:
         c = self._client
-        robot_urdf = assets_dir() / "robot" / "robot.urdf"
-        self.robot = self._load_urdf(robot_urdf, (0.0, 0.0, ROBOT_HOVER), 0.0, maximal=True)
-        pybullet.setCollisionFilterGroupMask(self.robot, -1, GROUP_ROBOT, MASK_RESTING, physicsClientId=c)
+        scene = load_scene(c, self.scene_dir, self.manifest)
+        self.robot, self.room = scene.robot, scene.room
         lo, hi = pybullet.getAABB(self.robot, -1, physicsClientId=c)
         # The footprint's box relative to the cell centre (collision checks place it at heading 0).
         self._robot_box: Box = (tuple(lo), tuple(hi))
-        self.room = self._load_urdf(self.scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0, maximal=True)
-        pybullet.setCollisionFilterGroupMask(self.room, -1, GROUP_STATIC, MASK_RESTING, physicsClientId=c)
         self._uid_to_name[self.room] = "wall"
         self._movable: list[str] = []
         # Poses of movable bodies as the world last set them: the exact values snapshots carry, since
@@ -233,27 +218,15 @@ class KitchenWorld:
         for k, body in enumerate(self.manifest["bodies"]):
             where = f"{self.scene_dir / MANIFEST}: bodies[{k}]"
             try:
-                ident, kind, otype = body["id"], body["kind"], body["type"]
-                # Bodies without a joint load as plain rigid bodies: a multibody costs the solver even when fixed.
-                uid = self._load_urdf(self.scene_dir / body["urdf"], tuple(body["position"]), float(body["yaw"]),
-                                      fixed=not body["pickupable"], maximal=not body["openable"])
-            except (KeyError, TypeError, ValueError) as exc:
+                ident, otype = body["id"], body["type"]
+            except KeyError as exc:
                 raise SceneError(f"{where}: malformed body entry ({exc})") from None
+            uid = scene.uids[ident]
             self._uid_to_name[uid] = ident
-            # Bullet files fixed bodies under its own static group (2) unless told otherwise; name the
-            # groups explicitly so rays can tell structure from movable things.
             if body["pickupable"]:
-                # Friction and damping are set once, here: were they set at a body's first drop, a body
-                # never dropped would touch a falling one differently, and a settled pose would depend
-                # on history.
-                pybullet.changeDynamics(uid, -1, mass=0.0, rollingFriction=0.01, spinningFriction=0.01,
-                                        linearDamping=0.5, angularDamping=0.5, physicsClientId=c)
-                pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, MASK_RESTING, physicsClientId=c)
                 # Start from the rounded pose that snapshots carry, so a restored start is the same bits.
                 self._set_body_pose(ident, *pybullet.getBasePositionAndOrientation(uid, physicsClientId=c))
                 self._movable.append(ident)
-            else:
-                pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_STATIC, MASK_RESTING, physicsClientId=c)
             if otype is None:
                 continue
             if otype not in TYPE_INFO:
@@ -268,11 +241,9 @@ class KitchenWorld:
                               bool(body["toggleable"]), states)
             if obj.openable:
                 obj.door_joint = 0
-                pybullet.setCollisionFilterGroupMask(uid, 0, GROUP_MOVABLE, MASK_RESTING, physicsClientId=c)
                 self._set_joint(ident, OPEN_ANGLE if states["isOpen"] else 0.0, obj)
             self.objects[ident] = obj
             self._uid_to_object[uid] = ident
-            del kind
         self._order = tuple(sorted(self.objects))
         self._openable = tuple(k for k in self._order if self.objects[k].openable)
         self._ordered = tuple(self.objects[k] for k in self._order)
@@ -280,20 +251,10 @@ class KitchenWorld:
         for k in self._order:
             self._by_type[self.objects[k].type] = (*self._by_type.get(self.objects[k].type, ()), k)
 
-    def _load_urdf(self, path: Path, position: tuple[float, ...], yaw_deg: float, fixed: bool = True,
-                   maximal: bool = False) -> int:
-        if not path.is_file():
-            raise SceneError(f"{path}: URDF file not found")
-        quat = pybullet.getQuaternionFromEuler((0.0, 0.0, math.radians(yaw_deg)))
-        try:
-            with quiet_stdout():
-                return pybullet.loadURDF(str(path), position, quat, useFixedBase=fixed,
-                                         useMaximalCoordinates=maximal, physicsClientId=self._client)
-        except pybullet.error:
-            raise SceneError(f"{path}: PyBullet cannot load this URDF (malformed XML or missing mesh)") from None
-
     def close(self) -> None:
-        """Disconnect the physics client."""
+        """Disconnect the physics client (and the one that settles drops away from the doors)."""
+        if self._doorless is not None:
+            self._doorless.close()
         if self._client >= 0:
             pybullet.disconnect(physicsClientId=self._client)
             self._client = -1
@@ -335,10 +296,12 @@ class KitchenWorld:
         x, y = self.cell_xy(pose.cell)
         return np.array([x, y, self.camera.height])
 
-    def _place_robot(self, cell: tuple[int, int], heading: int = 0) -> None:
+    def _robot_pose(self, cell: tuple[int, int], heading: int) -> BodyPose:
         x, y = self.cell_xy(cell)
-        quat = pybullet.getQuaternionFromEuler((0.0, 0.0, heading * math.pi / 2))
-        pybullet.resetBasePositionAndOrientation(self.robot, (x, y, ROBOT_HOVER), quat,
+        return (x, y, ROBOT_HOVER), pybullet.getQuaternionFromEuler((0.0, 0.0, heading * math.pi / 2))
+
+    def _place_robot(self, cell: tuple[int, int], heading: int = 0) -> None:
+        pybullet.resetBasePositionAndOrientation(self.robot, *self._robot_pose(cell, heading),
                                                  physicsClientId=self._client)
 
     def invalidate_caches(self) -> None:
@@ -364,6 +327,7 @@ class KitchenWorld:
         self._seen.clear()
         self._views_of.clear()
         self._footprints_of.clear()
+        self._door_boxes_at.clear()
         self._reach_cache.clear()
         self._derived.clear()
         self._sampled = False
@@ -797,7 +761,7 @@ class KitchenWorld:
             self._set_body_pose(obj.id, PARK, (0.0, 0.0, 0.0, 1.0))
             pybullet.performCollisionDetection(physicsClientId=c)
             return ("no free space in front", None)
-        self._settle(obj.id)
+        self._set_body_pose(obj.id, *self._settle(obj.id, tx, ty))
         return ("", self._body_poses[obj.id])
 
     def _set_body_pose(self, name: str, pos: tuple[float, ...], quat: tuple[float, ...]) -> None:
@@ -806,28 +770,28 @@ class KitchenWorld:
         self._body_poses[name] = (pos, quat)
         pybullet.resetBasePositionAndOrientation(self._uid_of(name), pos, quat, physicsClientId=self._client)
 
-    def _settle(self, name: str) -> None:
-        c = self._client
-        uid = self._uid_of(name)
-        # Contact manifolds persist between steps and warm-start the solver; dropping the body's old
-        # pairs first makes the settled pose depend only on where it was released.
+    def _settle(self, name: str, tx: float, ty: float) -> BodyPose:
+        """Settle a body released where `_body_poses` has it, in the door-free client when no door is near."""
         release = self._body_poses[name]
-        pybullet.resetBasePositionAndOrientation(uid, PARK, (0, 0, 0, 1), physicsClientId=c)
-        pybullet.performCollisionDetection(physicsClientId=c)
-        pybullet.resetBasePositionAndOrientation(uid, *release, physicsClientId=c)
-        pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
-        pybullet.setTimeStep(SETTLE_DT, physicsClientId=c)
-        pybullet.changeDynamics(uid, -1, mass=0.2, physicsClientId=c)
-        pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, MASK_FALLING, physicsClientId=c)
-        pybullet.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
-        for _ in range(SETTLE_STEPS):
-            pybullet.stepSimulation(physicsClientId=c)
-        pybullet.changeDynamics(uid, -1, mass=0.0, physicsClientId=c)
-        # Changing the mass re-adds the body to the world under Bullet's default filter group.
-        pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_MOVABLE, MASK_RESTING, physicsClientId=c)
-        pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
-        self._set_body_pose(name, pos, quat)
-        pybullet.resetBaseVelocity(uid, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+        region = box_around(tx, ty, DROP_REGION, -1.0, 3.0)
+        if not self._openable or overlapping(self._door_boxes(), region):
+            return settle(self._client, self._uid_of(name), release)
+        if self._doorless is None:
+            self._doorless = DoorlessClient(self.scene_dir, self.manifest)
+        robot = self._robot_pose(self.pose.cell, self.pose.heading)
+        return self._doorless.settle(name, release, self._body_poses, robot)
+
+    def _door_boxes(self) -> tuple[tuple[int, Box], ...]:
+        """The boxes of every openable body's parts (carcass and door) at the doors' current angles."""
+        boxes = self._door_boxes_at.get(self._doors_sig)
+        if boxes is None:
+            c = self._client
+            parts = [(obj.uid, link) for obj in (self.objects[k] for k in self._openable)
+                     for link in range(-1, pybullet.getNumJoints(obj.uid, physicsClientId=c))]
+            boxes = self._door_boxes_at[self._doors_sig] = tuple(
+                (uid, tuple(tuple(corner) for corner in pybullet.getAABB(uid, link, physicsClientId=c)))
+                for uid, link in parts)
+        return boxes
 
     def set_door(self, object_id: str, open_: bool) -> Outcome:
         """Swing an openable object's door open or closed, unless the swing would hit something.

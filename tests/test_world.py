@@ -269,6 +269,26 @@ def test_a_drop_lands_alike_whatever_the_world_went_through(world_factory):
     assert landed["worn"] == landed["fresh"]
 
 
+def test_drops_away_from_the_doors_land_as_they_would_beside_the_doors(world_factory, monkeypatch):
+    # Such drops settle in a second client without the openable bodies; it must change no bit.
+    split = world_factory("fridge-apple", cache=False)
+    whole = world_factory("fridge-apple", cache=False)
+    everywhere = ((-1, ((-1e9, -1e9, -1e9), (1e9, 1e9, 1e9))),)
+    monkeypatch.setattr(whole, "_door_boxes", lambda: everywhere)
+    state = split.get_state()
+    movable = sorted(k for k, o in split.objects.items() if o.pickupable)
+    landed = {"split": [], "whole": []}
+    for oid in movable:
+        for pose in list(_poses(split))[::13]:
+            for name, world in (("split", split), ("whole", whole)):
+                world.set_state(_holding(state, oid, pose))
+                outcome = world.drop()
+                landed[name].append((outcome.ok, world.get_state()["bodies"][oid]))
+    assert whole._doorless is None and split._doorless is not None
+    assert split._doorless.drops > 300, "most drops are away from the doors"
+    assert landed["split"] == landed["whole"]
+
+
 def test_unknown_kitchen_is_a_typed_error():
     with pytest.raises(UnknownKitchenError, match="no-such-kitchen"):
         KitchenWorld("no-such-kitchen")
