@@ -260,6 +260,29 @@ def test_state_round_trip_gives_the_same_observation(name):
     env.close()
 
 
+def test_a_fresh_env_given_a_snapshot_carries_on_as_the_original():
+    # Uncached, so both ask PyBullet afresh; the original's world has a history of drops, the
+    # restored one's has none, and where dropped objects land must not depend on that.
+    original, restored = KitchenEnv("coffee-on", cache=False), KitchenEnv("coffee-on", cache=False)
+    original.reset(seed=0)
+    restored.reset(seed=0)
+    rng = np.random.default_rng(5)
+    drops = 0
+    for _ in range(6):
+        for a in rng.integers(12, size=150):
+            original.step(int(a))
+        restored.set_state(original.get_state())
+        for a in rng.integers(12, size=150):
+            one, two = original.step(int(a)), restored.step(int(a))
+            np.testing.assert_array_equal(one[0], two[0])
+            assert one[1:] == two[1:]
+            drops += a == Actions.DropHandObject and not one[4]["failed"]
+    assert original.get_state() == restored.get_state()
+    assert drops >= 10
+    original.close()
+    restored.close()
+
+
 def test_set_state_restores_subgoal_progress(plans):
     env = KitchenEnv("fridge-apple")
     env.reset(seed=0)
