@@ -40,19 +40,11 @@ class SubGoal:
         return f"{self.action.name}({self.object_type})"
 
 
-class _Step:
-    """A cached transition: everything `step` returns, plus the world snapshot it leads to.
-
-    A plain slotted class: it is built on every new transition and read on every repeated one, and
-    both are cheaper than with a frozen dataclass or a named tuple.
-    """
-
-    __slots__ = ("key", "pose", "obs", "reward", "terminated", "info", "signature")
-
-    def __init__(self, key: tuple[Any, ...], pose: Pose, obs: np.ndarray, reward: float, terminated: bool,
-                 info: dict[str, Any], signature: int) -> None:
-        self.key, self.pose, self.obs, self.reward = key, pose, obs, reward
-        self.terminated, self.info, self.signature = terminated, info, signature
+_Step = tuple[tuple[int, ...], Pose, np.ndarray, float, bool, dict[str, Any], int]
+"""A cached transition: the state key it leads to, the pose, observation, reward, termination and
+info `step` returns, and the world signature. A plain tuple: it is built on every new transition and
+read on every repeated one, and the garbage collector stops tracking a tuple whose items it need not
+track, where it tracks every class instance for as long as the env lives."""
 
 
 class _View(NamedTuple):
@@ -376,14 +368,15 @@ class KitchenEnv(gymnasium.Env):
         obs = self._observe(percept)
         self._key = self._state_key()
         if self._replayable:
-            self._steps[key] = _Step(self._key, self.world.pose, obs, reward, done, info, self.world.signature)
+            self._steps[key] = (self._key, self.world.pose, obs, reward, done, info, self.world.signature)
         return obs.copy(), reward, done, False, dict(info)
 
     def _replay(self, hit: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        self.world.restore(hit.signature, hit.pose)
-        self.subgoal = hit.key[_SUBGOAL]
-        self._key = hit.key
-        return hit.obs.copy(), hit.reward, hit.terminated, False, dict(hit.info)
+        key, pose, obs, reward, terminated, info, signature = hit
+        self.world.restore(signature, pose)
+        self.subgoal = key[_SUBGOAL]
+        self._key = key
+        return obs.copy(), reward, terminated, False, dict(info)
 
     def _fits_goal(self, target: str | None, goal: SubGoal) -> bool:
         return target is not None and self.world.objects[target].type == goal.object_type

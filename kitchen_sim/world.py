@@ -175,6 +175,7 @@ class KitchenWorld:
         self._views_of: dict[tuple[int, ...], dict[int, bool]] = {}
         self._footprints_of: dict[tuple[int, int], dict[int, bool]] = {}
         self._door_boxes_at: dict[int, tuple[tuple[int, Box], ...]] = {}
+        self._poses: dict[tuple[int, int, int], Pose] = {}
         # Drops away from the doors settle here (`kitchen_sim.settling`), made at the first such drop.
         self._doorless: DoorlessClient | None = None
         self.queries: Counter[str] = Counter()
@@ -675,7 +676,7 @@ class KitchenWorld:
         target = (self.pose.i + di, self.pose.j + dj)
         if self.collides(target):
             return _BLOCKED
-        self.pose = Pose(target[0], target[1], self.pose.heading)
+        self.pose = self._pose(target[0], target[1], self.pose.heading)
         return _DONE
 
     def rotate(self, turns: int) -> Outcome:
@@ -687,8 +688,19 @@ class KitchenWorld:
         Returns:
             A successful outcome.
         """
-        self.pose = Pose(self.pose.i, self.pose.j, (self.pose.heading + turns) % 4)
+        self.pose = self._pose(self.pose.i, self.pose.j, (self.pose.heading + turns) % 4)
         return _DONE
+
+    def _pose(self, i: int, j: int, heading: int) -> Pose:
+        """The one `Pose` object of a pose, made at its first use.
+
+        Cached transitions hold poses for as long as the env lives, and the garbage collector tracks
+        every named tuple, so one object per pose keeps its full passes short.
+        """
+        pose = self._poses.get((i, j, heading))
+        if pose is None:
+            pose = self._poses[i, j, heading] = Pose(i, j, heading)
+        return pose
 
     def pickup(self, object_id: str) -> Outcome:
         """Pick up a reachable pickupable object with empty hands.
