@@ -5,7 +5,8 @@ side, on every bundled kitchen, over all of its reachable poses. ``moved us`` ti
 from every pose once one object has been lifted by a millimetre: a new world, in which each pose's
 percept is rebuilt from per-object sightings and only the rays near that object are cast again.
 A drop (release, free-space check and settling) is timed uncached over the poses where it
-succeeds, from up to 200 poses.
+succeeds, from up to 200 poses; ``door-free`` is the share of them that settled in the client
+without the doors (`kitchen_sim.settling`), which one untimed drop creates first.
 
 Run: python benchmarks/world_queries.py
 """
@@ -25,22 +26,30 @@ def _time(fn, items) -> float:
     return (time.perf_counter() - start) / len(items) * 1e6
 
 
-def _drop_us(world: KitchenWorld, poses: list[Pose]) -> float:
-    """Mean microseconds of a successful uncached drop of the first object the robot can pick up."""
+def _drop_us(world: KitchenWorld, poses: list[Pose]) -> tuple[float, float]:
+    """Mean microseconds of a successful uncached drop of the first object the robot can pick up,
+    and the share of those drops settled without the doors."""
     held = next((pose, oid) for pose in poses for oid in world.percept(pose).reachable
                 if world.objects[oid].pickupable)
     world.pose = held[0]
     world.pickup(held[1])
     holding = world.get_state()
+    tried = poses[:: max(1, len(poses) // 200)]
+    for pose in tried:
+        world.set_state({**holding, "pose": list(pose)})
+        if world.drop().ok and world._doorless is not None:
+            break
     total, count = 0.0, 0
-    for pose in poses[:: max(1, len(poses) // 200)]:
+    door_free = world._doorless.drops if world._doorless else 0
+    for pose in tried:
         world.set_state(holding)
         world.pose = pose
         start = time.perf_counter()
         if world.drop().ok:
             total += time.perf_counter() - start
             count += 1
-    return total / max(count, 1) * 1e6
+    door_free = (world._doorless.drops if world._doorless else 0) - door_free
+    return total / max(count, 1) * 1e6, door_free / max(count, 1)
 
 
 def _moved_us(world: KitchenWorld, poses: list[Pose]) -> float:
@@ -53,7 +62,7 @@ def _moved_us(world: KitchenWorld, poses: list[Pose]) -> float:
 
 def main() -> None:
     print(f"{'kitchen':<14}{'poses':>7}{'collide us':>12}{'cached us':>11}{'visible us':>12}{'cached us':>11}"
-          f"{'moved us':>10}{'rays/pose':>11}{'drop us':>10}")
+          f"{'moved us':>10}{'rays/pose':>11}{'drop us':>10}{'door-free':>11}")
     for name in KITCHEN_NAMES:
         world = KitchenWorld(name, cache=False)
         cells = sorted(world.reachable_cells())
@@ -70,9 +79,9 @@ def main() -> None:
         moved = _moved_us(world, poses)
         rays = sum(len(o.samples) for o in world.objects.values())
         world.cache = False
-        drop = _drop_us(world, poses)
+        drop, door_free = _drop_us(world, poses)
         print(f"{name:<14}{len(poses):>7}{collide:>12.1f}{collide_hit:>11.2f}{visible:>12.1f}{visible_hit:>11.2f}"
-              f"{moved:>10.1f}{rays:>11}{drop:>10.0f}")
+              f"{moved:>10.1f}{rays:>11}{drop:>10.0f}{door_free:>11.0%}")
         world.close()
     print("rays/pose is the most a visibility query casts; the field-of-view test culls most before ray casting.")
 
