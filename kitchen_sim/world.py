@@ -28,11 +28,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from kitchen_sim.bodies import (
-    RAY_MASK,
-    ROBOT_HOVER,
-    load_scene,
-)
+from kitchen_sim.bodies import RAY_MASK, ROBOT_HOVER, load_scene
 from kitchen_sim.bullet import connect, pybullet
 from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION, OPEN_ANGLE, grid_point
 from kitchen_sim.errors import SceneError
