@@ -92,6 +92,8 @@ _UNKNOWN = object()
 _ORDER = operator.attrgetter("order")
 
 # Moves and turns are most steps; outcomes are immutable, so these two are shared.
+# The robot's orientation at each heading, as PyBullet computes it (every collision query places the robot twice).
+_HEADING_QUATERNIONS = tuple(pybullet.getQuaternionFromEuler((0.0, 0.0, h * math.pi / 2)) for h in range(4))
 _DONE = Outcome(True)
 _BLOCKED = Outcome(False, "collision")
 
@@ -295,7 +297,7 @@ class KitchenWorld:
 
     def _robot_pose(self, cell: tuple[int, int], heading: int) -> BodyPose:
         x, y = self.cell_xy(cell)
-        return (x, y, ROBOT_HOVER), pybullet.getQuaternionFromEuler((0.0, 0.0, heading * math.pi / 2))
+        return (x, y, ROBOT_HOVER), _HEADING_QUATERNIONS[heading]
 
     def _place_robot(self, cell: tuple[int, int], heading: int = 0) -> None:
         pybullet.resetBasePositionAndOrientation(self.robot, *self._robot_pose(cell, heading),
