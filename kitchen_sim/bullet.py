@@ -66,7 +66,8 @@ def connect() -> int:
     # Bullet's solver stops early once every constraint's residual is small, which couples a falling
     # body to every other constraint in the world (door joints, and contacts left from earlier
     # drops): a settled pose then depended, rarely and in the last digits, on the world's history.
-    # Running every iteration makes it a function of what the falling body touches.
+    # Running every iteration makes it a function of what the falling body touches (see
+    # `kitchen_sim.settling` for the one case left).
     pybullet.setPhysicsEngineParameter(deterministicOverlappingPairs=1, solverResidualThreshold=0.0,
                                        physicsClientId=client)
     return client

@@ -1,11 +1,13 @@
 """Settling a dropped object: a short fixed-step simulation in which it is the only body that moves.
 
 The solver runs its full iteration count (`kitchen_sim.bullet.connect`) and bodies at rest pair
-with nothing (`kitchen_sim.bodies`), so where a falling body lands depends only on the bodies it
-touches and their places, never on what else is in the client or on drops before it. A drop that
-cannot reach an openable body therefore settles in a second client holding the kitchen without
-them (`DoorlessClient`): the door multibodies are most of a settling step's cost, and leaving them
-out changes no bit of the answer.
+with nothing (`kitchen_sim.bodies`), so where a falling body lands depends on the bodies it touches
+and their places, not on what else is in the client. A drop that cannot reach an openable body
+therefore settles in a second client holding the kitchen without them (`DoorlessClient`): the door
+multibodies are most of a settling step's cost, and leaving them out changes no bit of the answer.
+Such a drop does not depend on earlier drops either. One that touches an openable body (a
+multibody) still can, rarely and by micrometres: some state of the multibody solver outlives a
+drop, and it is not known which.
 """
 
 from __future__ import annotations
@@ -69,13 +71,20 @@ class DoorlessClient:
         scene_dir: The compiled scene directory.
         manifest: Its manifest.
 
+    Raises:
+        SceneError: If a URDF cannot be loaded (the client is disconnected first).
+
     Attributes:
         drops: How many drops it has settled.
     """
 
     def __init__(self, scene_dir: Path, manifest: dict[str, Any]) -> None:
         self.client = connect()
-        scene = load_scene(self.client, scene_dir, manifest, openable=False)
+        try:
+            scene = load_scene(self.client, scene_dir, manifest, openable=False)
+        except BaseException:
+            self.close()
+            raise
         self._robot, self._uids = scene.robot, scene.uids
         # What each movable body was last placed at here, so a drop moves only what changed.
         self._placed: dict[str, BodyPose] = {}

@@ -176,6 +176,7 @@ class KitchenWorld:
         self._poses: dict[tuple[int, int, int], Pose] = {}
         # Drops away from the doors settle here (`kitchen_sim.settling`), made at the first such drop.
         self._doorless: DoorlessClient | None = None
+        self._doorless_failed = False
         self.queries: Counter[str] = Counter()
         # Never reset, so a token is never reused for another view, even across invalidate_caches.
         self._tokens = itertools.count()
@@ -217,9 +218,12 @@ class KitchenWorld:
         for k, body in enumerate(self.manifest["bodies"]):
             where = f"{self.scene_dir / MANIFEST}: bodies[{k}]"
             try:
-                ident, otype = body["id"], body["type"]
+                ident, _kind, otype = body["id"], body["kind"], body["type"]
             except KeyError as exc:
                 raise SceneError(f"{where}: malformed body entry ({exc})") from None
+            if body["openable"] and otype is None:
+                # The door-free client leaves out every openable body; the world must know each one's doors.
+                raise SceneError(f"{where}.type: an openable body needs an object type")
             uid = scene.uids[ident]
             self._uid_to_name[uid] = ident
             if body["pickupable"]:
@@ -297,7 +301,7 @@ class KitchenWorld:
 
     def _robot_pose(self, cell: tuple[int, int], heading: int) -> BodyPose:
         x, y = self.cell_xy(cell)
-        return (x, y, ROBOT_HOVER), _HEADING_QUATERNIONS[heading]
+        return (x, y, ROBOT_HOVER), _HEADING_QUATERNIONS[heading % 4]
 
     def _place_robot(self, cell: tuple[int, int], heading: int = 0) -> None:
         pybullet.resetBasePositionAndOrientation(self.robot, *self._robot_pose(cell, heading),
@@ -786,8 +790,15 @@ class KitchenWorld:
         region = box_around(tx, ty, DROP_REGION, -1.0, 3.0)
         if not self._openable or overlapping(self._door_boxes(), region):
             return settle(self._client, self._uid_of(name), release)
+        if self._doorless is None and not self._doorless_failed:
+            try:
+                self._doorless = DoorlessClient(self.scene_dir, self.manifest)
+            except SceneError:
+                # The scene's files are gone since the world loaded them: settle here, which gives the
+                # same bits, only slower.
+                self._doorless_failed = True
         if self._doorless is None:
-            self._doorless = DoorlessClient(self.scene_dir, self.manifest)
+            return settle(self._client, self._uid_of(name), release)
         robot = self._robot_pose(self.pose.cell, self.pose.heading)
         return self._doorless.settle(name, release, self._body_poses, robot)
 
