@@ -221,9 +221,12 @@ class KitchenWorld:
                 ident, _kind, otype = body["id"], body["kind"], body["type"]
             except KeyError as exc:
                 raise SceneError(f"{where}: malformed body entry ({exc})") from None
+            # The door-free client leaves out every openable body: the world must know each one's
+            # doors, and none may be a body that drops.
             if body["openable"] and otype is None:
-                # The door-free client leaves out every openable body; the world must know each one's doors.
                 raise SceneError(f"{where}.type: an openable body needs an object type")
+            if body["openable"] and body["pickupable"]:
+                raise SceneError(f"{where}: a body cannot be both openable and pickupable")
             uid = scene.uids[ident]
             self._uid_to_name[uid] = ident
             if body["pickupable"]:
@@ -939,7 +942,7 @@ class KitchenWorld:
                 self.objects[name].states.update({p: bool(v) for p, v in props.items() if p in DYNAMIC_PROPERTIES})
         except (KeyError, TypeError, StopIteration) as exc:
             raise ValueError(f"snapshot does not fit kitchen {self.name}: {exc!r}") from None
-        self.pose = Pose(i, j, heading % 4)
+        self.pose = self._pose(i, j, heading % 4)
         self.held = held
         self._changed()
 

@@ -324,17 +324,22 @@ def _edited_scene(tmp_path, name: str, edit) -> str:
     return str(scene)
 
 
-def test_a_body_entry_without_a_kind_or_an_openable_body_without_a_type_names_the_field(tmp_path):
+def test_malformed_body_entries_name_the_field(tmp_path):
     def no_kind(bodies):
         del bodies[0]["kind"]
 
     def typeless_fridge(bodies):
         next(b for b in bodies if b["id"] == "fridge")["type"] = None
 
+    def pickupable_fridge(bodies):
+        next(b for b in bodies if b["id"] == "fridge")["pickupable"] = True
+
     with pytest.raises(SceneError, match=r"bodies\[0\]: malformed body entry \('kind'\)"):
         KitchenWorld(_edited_scene(tmp_path / "a", "fridge-apple", no_kind))
     with pytest.raises(SceneError, match=r"bodies\[\d+\]\.type: an openable body needs an object type"):
         KitchenWorld(_edited_scene(tmp_path / "b", "fridge-apple", typeless_fridge))
+    with pytest.raises(SceneError, match=r"bodies\[\d+\]: a body cannot be both openable and pickupable"):
+        KitchenWorld(_edited_scene(tmp_path / "c", "fridge-apple", pickupable_fridge))
 
 
 def test_drops_still_settle_when_the_scene_files_are_gone(tmp_path):
