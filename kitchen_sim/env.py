@@ -43,8 +43,7 @@ class SubGoal:
 _Step = tuple[tuple[int, ...], Pose, np.ndarray, float, bool, dict[str, Any], int]
 """A cached transition: the state key it leads to, the pose, observation, reward, termination and
 info `step` returns, and the world signature. A plain tuple: it is built on every new transition and
-read on every repeated one, and the garbage collector stops tracking a tuple whose items it need not
-track, where it tracks every class instance for as long as the env lives."""
+unpacked on every repeated one, and a tuple display costs less than calling a class's ``__init__``."""
 
 
 class _View(NamedTuple):
