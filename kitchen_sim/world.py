@@ -513,9 +513,9 @@ class KitchenWorld:
 
     def _in_view(self, pose: Pose, at: tuple[int, ...]) -> tuple[int, ...]:
         """The tokens of the movable bodies whose boxes may meet the view volume from a pose (`in_view_volume`)."""
-        x, y = self.cell_xy(pose.cell)
         return self._bodies_meeting(self._views_of, at, lambda bodies: in_view_volume(
-            bodies, (x, y, self.camera.height), self.camera.side_normals(pose.heading), self._ray_reach))
+            bodies, (*self.cell_xy(pose.cell), self.camera.height), self.camera.side_normals(pose.heading),
+            self._ray_reach))
 
     def _with_held(self, percept: Percept, token: int) -> Percept:
         """Add the held object, seen at distance 0, to a percept computed without it."""
@@ -524,19 +524,20 @@ class KitchenWorld:
         visible = tuple(sorted((*percept.visible, Sighting(self.held, 0.0, 0.0)), key=lambda s: s.object_id))
         return Percept(visible, tuple(s.object_id for s in visible if s.distance <= self.reach_distance), token)
 
-    def _compute_percept(self, pose: Pose, near: tuple[int, ...] | None = None) -> Percept:
+    def _compute_percept(self, pose: Pose, near: tuple[int, ...] = ()) -> Percept:
         """Ask PyBullet what is visible from a pose, leaving out the held object.
 
         With the cache on, each object's sighting is kept under its place, the doors and the movable
         bodies near its rays, and PyBullet casts only the rays whose answer is not known. ``near`` holds
-        the tokens of the movable bodies that may be in view (None: any may be); no other body can meet
-        a ray. A query is counted when PyBullet casts at least one ray.
+        the tokens of the movable bodies that may be in view (`_in_view`); no other body can meet a ray.
+        Uncached, every body is considered and ``near`` is not used. A query is counted when PyBullet
+        casts at least one ray.
         """
         eye = self.eye(pose)
         at = tuple(pose)
         lines = self._sight_lines(pose, at, eye, near)
         if self.cache:
-            bodies = self._bodies if near is None else tuple(b for b in self._bodies if b[0] in near)
+            bodies = tuple(b for b in self._bodies if b[0] in near)
             doors, known = self._doors_sig, self._seen
             keys = [(at, line.key, doors, overlapping(bodies, line.box)) for line in lines]
             seen: list[Any] = [known.get(key, _UNKNOWN) for key in keys]
@@ -554,7 +555,7 @@ class KitchenWorld:
         return Percept(sightings, tuple(s.object_id for s in sightings if s.distance <= self.reach_distance))
 
     def _sight_lines(self, pose: Pose, at: tuple[int, ...], eye: np.ndarray,
-                     near: tuple[int, ...] | None) -> Sequence[SightLines]:
+                     near: tuple[int, ...]) -> Sequence[SightLines]:
         """The sight lines from a pose to every object but the held one, in id order.
 
         Objects that never move have theirs cached per pose; movable ones per pose and body pose.
@@ -568,7 +569,7 @@ class KitchenWorld:
             found = sight_lines(camera, eye, heading, self._static_targets)
             static = self._static_lines[at] = tuple(line for line in found if line is not None)
         movable = self._movable_lines
-        targets = self._movable_targets if near is None else [t for t in self._movable_targets if t.key in near]
+        targets = [t for t in self._movable_targets if t.key in near]
         missing = [t for t in targets if (at, t.key) not in movable]
         for target, line in zip(missing, sight_lines(camera, eye, heading, TargetSet(missing)), strict=True):
             movable[at, target.key] = line
@@ -745,14 +746,14 @@ class KitchenWorld:
         fx, fy = HEADING_VECTORS[self.pose.heading]
         x, y = self.cell_xy(self.pose.cell)
         tx, ty = x + fx * DROP_AHEAD, y + fy * DROP_AHEAD
+        region = box_around(tx, ty, DROP_REGION, -1.0, 3.0)
         if self.cache:
-            region = box_around(tx, ty, DROP_REGION, -1.0, 3.0)
             local = (tuple(self.pose), self.held, self._doors_sig, overlapping(self._bodies, region))
             hit = self._drop_local.get(local)
             if hit is None:
-                hit = self._drop_local[local] = self._drop_now(obj, tx, ty)
+                hit = self._drop_local[local] = self._drop_now(obj, tx, ty, region)
         else:
-            hit = self._drop_now(obj, tx, ty)
+            hit = self._drop_now(obj, tx, ty, region)
         settled = hit[1]
         if settled is None:
             return Outcome(False, hit[0], obj.id)
@@ -762,8 +763,11 @@ class KitchenWorld:
         self._changed()
         return Outcome(True, target=obj.id)
 
-    def _drop_now(self, obj: WorldObject, tx: float, ty: float) -> tuple[str, Any]:
-        """Release the held object at (tx, ty) in PyBullet: ``(why not, None)`` or ``("", settled pose)``."""
+    def _drop_now(self, obj: WorldObject, tx: float, ty: float, region: Box) -> tuple[str, Any]:
+        """Release the held object at (tx, ty) in PyBullet: ``(why not, None)`` or ``("", settled pose)``.
+
+        ``region`` is the column the falling object can touch (`DROP_REGION` around the release point).
+        """
         self.queries["drop"] += 1
         c = self._client
         self._place_robot(self.pose.cell, self.pose.heading)
@@ -778,7 +782,7 @@ class KitchenWorld:
             self._set_body_pose(obj.id, PARK, (0.0, 0.0, 0.0, 1.0))
             pybullet.performCollisionDetection(physicsClientId=c)
             return ("no free space in front", None)
-        self._set_body_pose(obj.id, *self._settle(obj.id, tx, ty))
+        self._set_body_pose(obj.id, *self._settle(obj.id, region))
         return ("", self._body_poses[obj.id])
 
     def _set_body_pose(self, name: str, pos: tuple[float, ...], quat: tuple[float, ...]) -> None:
@@ -787,23 +791,24 @@ class KitchenWorld:
         self._body_poses[name] = (pos, quat)
         pybullet.resetBasePositionAndOrientation(self._uid_of(name), pos, quat, physicsClientId=self._client)
 
-    def _settle(self, name: str, tx: float, ty: float) -> BodyPose:
-        """Settle a body released where `_body_poses` has it, in the door-free client when no door is near."""
+    def _settle(self, name: str, region: Box) -> BodyPose:
+        """Settle a body released where `_body_poses` has it, in the door-free client when no door meets the region."""
         release = self._body_poses[name]
-        region = box_around(tx, ty, DROP_REGION, -1.0, 3.0)
-        if not self._openable or overlapping(self._door_boxes(), region):
+        doorless = None if overlapping(self._door_boxes(), region) else self._doorless_client()
+        if doorless is None:
             return settle(self._client, self._uid_of(name), release)
-        if self._doorless is None and not self._doorless_failed:
+        return doorless.settle(name, release, self._body_poses, self._robot_pose(self.pose.cell, self.pose.heading))
+
+    def _doorless_client(self) -> DoorlessClient | None:
+        """The client without the openable bodies, made at its first use; None if the kitchen has none."""
+        if self._doorless is None and self._openable and not self._doorless_failed:
             try:
                 self._doorless = DoorlessClient(self.scene_dir, self.manifest)
             except SceneError:
-                # The scene's files are gone since the world loaded them: settle here, which gives the
-                # same bits, only slower.
+                # The scene's files are gone since the world loaded them: settle in the world's own
+                # client, which gives the same bits, only slower.
                 self._doorless_failed = True
-        if self._doorless is None:
-            return settle(self._client, self._uid_of(name), release)
-        robot = self._robot_pose(self.pose.cell, self.pose.heading)
-        return self._doorless.settle(name, release, self._body_poses, robot)
+        return self._doorless
 
     def _door_boxes(self) -> tuple[tuple[int, Box], ...]:
         """The boxes of every openable body's parts (carcass and door) at the doors' current angles."""
