@@ -5,8 +5,9 @@ side, on every bundled kitchen, over all of its reachable poses. ``moved us`` ti
 from every pose once one object has been lifted by a millimetre: a new world, in which each pose's
 percept is rebuilt from per-object sightings and only the rays near that object are cast again.
 A drop (release, free-space check and settling) is timed uncached over the poses where it
-succeeds, from up to 200 poses; ``door-free`` is the share of them that settled in the client
-without the doors (`kitchen_sim.settling`), which one untimed drop creates first.
+succeeds, from up to 200 poses: ``drop us`` for those that settled in the client without the doors
+(`kitchen_sim.settling`), ``door-free`` their share, and ``beside us`` for the rest, which settle in
+a client with the doors that is reset and reloaded first. Untimed drops make both clients first.
 
 Run: python benchmarks/world_queries.py
 """
@@ -26,30 +27,34 @@ def _time(fn, items) -> float:
     return (time.perf_counter() - start) / len(items) * 1e6
 
 
-def _drop_us(world: KitchenWorld, poses: list[Pose]) -> tuple[float, float]:
+def _drop_us(world: KitchenWorld, poses: list[Pose]) -> tuple[float, float, float]:
     """Mean microseconds of a successful uncached drop of the first object the robot can pick up,
-    and the share of those drops settled without the doors."""
+    away from the doors and beside them, and the share of those drops settled away from them."""
     held = next((pose, oid) for pose in poses for oid in world.percept(pose).reachable
                 if world.objects[oid].pickupable)
     world.pose = held[0]
     world.pickup(held[1])
     holding = world.get_state()
     tried = poses[:: max(1, len(poses) // 200)]
+    # Untimed drops first, until each settling client has been made (connecting costs 11 ms).
     for pose in tried:
-        world.set_state({**holding, "pose": list(pose)})
-        if world.drop().ok and world._doorless is not None:
+        if len(world._settlers) == 2:
             break
-    total, count = 0.0, 0
-    door_free = world._doorless.drops if world._doorless else 0
+        world.set_state({**holding, "pose": list(pose)})
+        world.drop()
+    spent = {False: [0.0, 0], True: [0.0, 0]}
     for pose in tried:
         world.set_state(holding)
         world.pose = pose
+        before = {k: s.drops for k, s in world._settlers.items()}
         start = time.perf_counter()
         if world.drop().ok:
-            total += time.perf_counter() - start
-            count += 1
-    door_free = (world._doorless.drops if world._doorless else 0) - door_free
-    return total / max(count, 1) * 1e6, door_free / max(count, 1)
+            took = time.perf_counter() - start
+            beside = world._settlers.get(True) is not None and world._settlers[True].drops != before.get(True)
+            spent[beside][0] += took
+            spent[beside][1] += 1
+    (away, n_away), (beside, n_beside) = spent[False], spent[True]
+    return away / max(n_away, 1) * 1e6, beside / max(n_beside, 1) * 1e6, n_away / max(n_away + n_beside, 1)
 
 
 def _moved_us(world: KitchenWorld, poses: list[Pose]) -> float:
@@ -62,7 +67,7 @@ def _moved_us(world: KitchenWorld, poses: list[Pose]) -> float:
 
 def main() -> None:
     print(f"{'kitchen':<14}{'poses':>7}{'collide us':>12}{'cached us':>11}{'visible us':>12}{'cached us':>11}"
-          f"{'moved us':>10}{'rays/pose':>11}{'drop us':>10}{'door-free':>11}")
+          f"{'moved us':>10}{'rays/pose':>11}{'drop us':>10}{'door-free':>11}{'beside us':>11}")
     for name in KITCHEN_NAMES:
         world = KitchenWorld(name, cache=False)
         cells = sorted(world.reachable_cells())
@@ -79,9 +84,9 @@ def main() -> None:
         moved = _moved_us(world, poses)
         rays = sum(len(o.samples) for o in world.objects.values())
         world.cache = False
-        drop, door_free = _drop_us(world, poses)
+        drop, beside, door_free = _drop_us(world, poses)
         print(f"{name:<14}{len(poses):>7}{collide:>12.1f}{collide_hit:>11.2f}{visible:>12.1f}{visible_hit:>11.2f}"
-              f"{moved:>10.1f}{rays:>11}{drop:>10.0f}{door_free:>11.0%}")
+              f"{moved:>10.1f}{rays:>11}{drop:>10.0f}{door_free:>11.0%}{beside:>11.0f}")
         world.close()
     print("rays/pose is the most a visibility query casts; the field-of-view test culls most before ray casting.")
 

@@ -1,7 +1,7 @@
 """Loading a compiled kitchen's URDFs into a PyBullet client, with the collision groups queries rely on.
 
-`KitchenWorld` loads every body; the client that settles drops away from the doors
-(`kitchen_sim.settling`) loads the same bodies, in the same order, without the openable ones.
+`KitchenWorld` loads every body; the clients that settle drops (`kitchen_sim.settling`) load the
+same bodies, in the same order, with or without the openable ones.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ from kitchen_sim.paths import assets_dir
 
 ROBOT_HOVER = 0.005
 """The base floats this far above the floor, so touching the floor is not a collision."""
+DOOR_LINK = 0
+"""An openable body's door: its one joint, and the link that joint moves."""
 
 #: Collision filter groups: rays see static structure and movable things (small objects, doors), never
 #: the robot. Bullet's defaults (1 dynamic, 2 static) are overridden on every body.
@@ -119,6 +121,6 @@ def load_scene(client: int, scene_dir: Path, manifest: dict[str, Any], *, openab
         else:
             pybullet.setCollisionFilterGroupMask(uid, -1, GROUP_STATIC, MASK_RESTING, physicsClientId=c)
         if opens:
-            pybullet.setCollisionFilterGroupMask(uid, 0, GROUP_MOVABLE, MASK_RESTING, physicsClientId=c)
+            pybullet.setCollisionFilterGroupMask(uid, DOOR_LINK, GROUP_MOVABLE, MASK_RESTING, physicsClientId=c)
         uids[ident] = uid
     return LoadedScene(robot, room, uids)

@@ -56,21 +56,29 @@ with _silenced():
 
 
 def connect() -> int:
-    """Open a new DIRECT physics client.
+    """Open a new DIRECT physics client, configured by `configure`.
 
     Returns:
         The client id, to pass as ``physicsClientId``.
     """
     with _silenced():
         client = pybullet.connect(pybullet.DIRECT)
-    # Bullet's solver stops early once every constraint's residual is small, which couples a falling
-    # body to every other constraint in the world (door joints, and contacts left from earlier
-    # drops): a settled pose then depended, rarely and in the last digits, on the world's history.
-    # Running every iteration makes it a function of what the falling body touches (see
-    # `kitchen_sim.settling` for the one case left).
-    pybullet.setPhysicsEngineParameter(deterministicOverlappingPairs=1, solverResidualThreshold=0.0,
-                                       physicsClientId=client)
+    configure(client)
     return client
 
 
-__all__ = ["connect", "pybullet", "quiet_stdout"]
+def configure(client: int) -> None:
+    """Set the engine parameters every client runs with (again after ``resetSimulation``, which drops them).
+
+    Args:
+        client: The client id.
+    """
+    # Bullet's solver stops early once every constraint's residual is small, which couples a falling
+    # body to every other constraint in the world (door joints, and contacts left from earlier
+    # drops): a settled pose then depended, rarely and in the last digits, on the world's history.
+    # Running every iteration makes it a function of what the falling body touches.
+    pybullet.setPhysicsEngineParameter(deterministicOverlappingPairs=1, solverResidualThreshold=0.0,
+                                       physicsClientId=client)
+
+
+__all__ = ["configure", "connect", "pybullet", "quiet_stdout"]

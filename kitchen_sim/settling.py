@@ -1,13 +1,20 @@
 """Settling a dropped object: a short fixed-step simulation in which it is the only body that moves.
 
-The solver runs its full iteration count (`kitchen_sim.bullet.connect`) and bodies at rest pair
+The solver runs its full iteration count (`kitchen_sim.bullet.configure`) and bodies at rest pair
 with nothing (`kitchen_sim.bodies`), so where a falling body lands depends on the bodies it touches
-and their places, not on what else is in the client. A drop that cannot reach an openable body
-therefore settles in a second client holding the kitchen without them (`DoorlessClient`): the door
-multibodies are most of a settling step's cost, and leaving them out changes no bit of the answer.
-Such a drop does not depend on earlier drops either. One that touches an openable body (a
-multibody) still can, rarely and by micrometres: some state of the multibody solver outlives a
-drop, and it is not known which.
+and their places, not on what else is in the client, nor on the drops before it. Drops settle in
+clients of their own (`SettlingClient`), never in the world's, so queries and drops share no state:
+
+- A drop that cannot reach an openable body settles in a client holding the kitchen without them.
+  The door multibodies are most of a settling step's cost, and leaving them out changes no bit.
+- A drop beside an openable body (a multibody: a fridge or cabinet with its door) settles in a
+  client holding every body, reset and loaded again before each such drop. A contact with a
+  multibody is not local as a rigid one is: it depends, in the last digits, on bodies far from it,
+  and on state that earlier drops leave behind and that nothing short of a reset clears (not a fresh
+  solver, not ``restoreState``, not reloading the multibodies). An object landing on a carcass after
+  other drops in one client landed micrometres away from where a fresh world puts it. A reset client
+  holding the whole kitchen is a fresh world, so every drop lands as in a world that never dropped
+  anything; the reload costs about 12 ms, and few drops are beside a door.
 """
 
 from __future__ import annotations
@@ -15,8 +22,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from kitchen_sim.bodies import GROUP_MOVABLE, MASK_FALLING, MASK_RESTING, load_scene
-from kitchen_sim.bullet import connect, pybullet
+from kitchen_sim.bodies import DOOR_LINK, GROUP_MOVABLE, MASK_FALLING, MASK_RESTING, load_scene
+from kitchen_sim.bullet import configure, connect, pybullet
+from kitchen_sim.errors import SceneError
 
 SETTLE_STEPS = 24
 SETTLE_DT = 1.0 / 120.0
@@ -61,48 +69,72 @@ def settle(client: int, uid: int, release: BodyPose) -> BodyPose:
     return tuple(pos), tuple(quat)
 
 
-class DoorlessClient:
-    """A second headless client with a kitchen's bodies but the openable ones, for settling drops.
+class SettlingClient:
+    """A headless client for settling drops: the kitchen without its openable bodies, or a fresh world.
 
-    It loads the same bodies in the same order as the world (`kitchen_sim.bodies.load_scene`), and
-    before each drop takes the world's robot pose and movable bodies' poses.
+    It loads the same bodies in the same order as the world (`kitchen_sim.bodies.load_scene`), but
+    the openable ones unless ``fresh``; a fresh one is reset and loaded again before every drop but
+    its first (see the module docstring), so it reads the scene's files each time. Before each drop
+    it takes the world's robot pose, movable bodies' poses and door angles.
 
     Args:
         scene_dir: The compiled scene directory.
         manifest: Its manifest.
+        fresh: Whether to reset before every drop and load the openable bodies too.
 
     Raises:
         SceneError: If a URDF cannot be loaded (the client is disconnected first).
 
     Attributes:
+        fresh: Whether it is reset before every drop.
         drops: How many drops it has settled.
     """
 
-    def __init__(self, scene_dir: Path, manifest: dict[str, Any]) -> None:
+    def __init__(self, scene_dir: Path, manifest: dict[str, Any], *, fresh: bool) -> None:
+        self.fresh = fresh
+        self._scene_dir, self._manifest = scene_dir, manifest
         self.client = connect()
+        self._load()
+        self.drops = 0
+
+    def _load(self) -> None:
         try:
-            scene = load_scene(self.client, scene_dir, manifest, openable=False)
+            scene = load_scene(self.client, self._scene_dir, self._manifest, openable=self.fresh)
         except BaseException:
             self.close()
             raise
         self._robot, self._uids = scene.robot, scene.uids
         # What each movable body was last placed at here, so a drop moves only what changed.
         self._placed: dict[str, BodyPose] = {}
-        self.drops = 0
 
-    def settle(self, name: str, release: BodyPose, bodies: dict[str, BodyPose], robot: BodyPose) -> BodyPose:
-        """Settle one body here, with the others and the robot where the world has them.
+    def settle(self, name: str, release: BodyPose, bodies: dict[str, BodyPose], robot: BodyPose,
+               doors: dict[str, float]) -> BodyPose:
+        """Settle one body here, with the others, the robot and the doors where the world has them.
 
         Args:
             name: The falling body's id.
             release: Where it is let go.
             bodies: Every movable body's pose in the world (the falling one's is ignored).
             robot: The robot's pose.
+            doors: Each openable body's door angle, radians (a client without them ignores them).
 
         Returns:
             Where the body rests, as PyBullet reports it.
+
+        Raises:
+            SceneError: If a fresh client cannot load the scene (it is disconnected first), or the
+                client was closed.
         """
+        if self.client < 0:
+            raise SceneError(f"{self._scene_dir}: this settling client was closed")
         c = self.client
+        if self.fresh:
+            if self.drops:
+                pybullet.resetSimulation(physicsClientId=c)
+                configure(c)
+                self._load()
+            for door, angle in doors.items():
+                pybullet.resetJointState(self._uids[door], DOOR_LINK, angle, physicsClientId=c)
         for other, pose in bodies.items():
             if other != name and self._placed.get(other) != pose:
                 pybullet.resetBasePositionAndOrientation(self._uids[other], *pose, physicsClientId=c)

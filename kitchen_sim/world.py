@@ -28,13 +28,13 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from kitchen_sim.bodies import RAY_MASK, ROBOT_HOVER, load_scene
+from kitchen_sim.bodies import DOOR_LINK, RAY_MASK, ROBOT_HOVER, load_scene
 from kitchen_sim.bullet import connect, pybullet
 from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION, OPEN_ANGLE, grid_point
 from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
 from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
-from kitchen_sim.settling import PARK, BodyPose, DoorlessClient, settle
+from kitchen_sim.settling import PARK, BodyPose, SettlingClient, settle
 from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast_rays, sight_lines
 from kitchen_sim.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
 from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
@@ -174,9 +174,10 @@ class KitchenWorld:
         self._footprints_of: dict[tuple[int, int], dict[int, bool]] = {}
         self._door_boxes_at: dict[int, tuple[tuple[int, Box], ...]] = {}
         self._poses: dict[tuple[int, int, int], Pose] = {}
-        # Drops away from the doors settle here (`kitchen_sim.settling`), made at the first such drop.
-        self._doorless: DoorlessClient | None = None
-        self._doorless_failed = False
+        # Drops settle in clients of their own (`kitchen_sim.settling`), one without the openable
+        # bodies and one with them, by whether an openable body can be reached; each is made at its
+        # first drop. Keyed by that choice; None marks one whose scene files are gone.
+        self._settlers: dict[bool, SettlingClient | None] = {}
         self.queries: Counter[str] = Counter()
         # Never reset, so a token is never reused for another view, even across invalidate_caches.
         self._tokens = itertools.count()
@@ -246,7 +247,7 @@ class KitchenWorld:
             obj = WorldObject(ident, otype, uid, bool(body["pickupable"]), bool(body["openable"]),
                               bool(body["toggleable"]), states)
             if obj.openable:
-                obj.door_joint = 0
+                obj.door_joint = DOOR_LINK
                 self._set_joint(ident, OPEN_ANGLE if states["isOpen"] else 0.0, obj)
             self.objects[ident] = obj
             self._uid_to_object[uid] = ident
@@ -258,9 +259,10 @@ class KitchenWorld:
             self._by_type[self.objects[k].type] = (*self._by_type.get(self.objects[k].type, ()), k)
 
     def close(self) -> None:
-        """Disconnect the physics client (and the one that settles drops away from the doors)."""
-        if self._doorless is not None:
-            self._doorless.close()
+        """Disconnect the physics client, and those that settle drops."""
+        for settler in self._settlers.values():
+            if settler is not None:
+                settler.close()
         if self._client >= 0:
             pybullet.disconnect(physicsClientId=self._client)
             self._client = -1
@@ -792,23 +794,32 @@ class KitchenWorld:
         pybullet.resetBasePositionAndOrientation(self._uid_of(name), pos, quat, physicsClientId=self._client)
 
     def _settle(self, name: str, region: Box) -> BodyPose:
-        """Settle a body released where `_body_poses` has it, in the door-free client when no door meets the region."""
-        release = self._body_poses[name]
-        doorless = None if overlapping(self._door_boxes(), region) else self._doorless_client()
-        if doorless is None:
-            return settle(self._client, self._uid_of(name), release)
-        return doorless.settle(name, release, self._body_poses, self._robot_pose(self.pose.cell, self.pose.heading))
+        """Settle a body released where `_body_poses` has it, in the settling client that fits the region.
 
-    def _doorless_client(self) -> DoorlessClient | None:
-        """The client without the openable bodies, made at its first use; None if the kitchen has none."""
-        if self._doorless is None and self._openable and not self._doorless_failed:
+        Kitchens without openable bodies settle in the world's own client, which is then as good as
+        a door-free one; so does a kitchen whose scene files are gone since it loaded.
+        """
+        release = self._body_poses[name]
+        beside = bool(overlapping(self._door_boxes(), region))
+        settler = self._settler(beside) if self._openable else None
+        if settler is not None:
             try:
-                self._doorless = DoorlessClient(self.scene_dir, self.manifest)
+                return settler.settle(name, release, self._body_poses,
+                                      self._robot_pose(self.pose.cell, self.pose.heading), self._joints)
+            except SceneError:
+                self._settlers[beside] = None
+        return settle(self._client, self._uid_of(name), release)
+
+    def _settler(self, beside: bool) -> SettlingClient | None:
+        """The settling client for drops beside the doors or away from them, made at its first use."""
+        if beside not in self._settlers:
+            try:
+                self._settlers[beside] = SettlingClient(self.scene_dir, self.manifest, fresh=beside)
             except SceneError:
                 # The scene's files are gone since the world loaded them: settle in the world's own
-                # client, which gives the same bits, only slower.
-                self._doorless_failed = True
-        return self._doorless
+                # client, which gives the same bits, but for the rare drop onto a carcass after others.
+                self._settlers[beside] = None
+        return self._settlers[beside]
 
     def _door_boxes(self) -> tuple[tuple[int, Box], ...]:
         """The boxes of every openable body's parts (carcass and door) at the doors' current angles."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,6 +14,15 @@ from kitchen_sim.env import KitchenEnv
 from kitchen_sim.errors import SceneError, SpecError, UnknownKitchenError
 from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene
 from kitchen_sim.world import PARK, RAY_MASK, KitchenWorld, Pose
+
+DATA = Path(__file__).parent / "data"
+
+
+def _beside_the_doors_everywhere(monkeypatch, world: KitchenWorld) -> None:
+    """Make every drop settle as if beside the doors: one door's box is made to meet every region."""
+    door = next(o.uid for o in world.objects.values() if o.openable)
+    boxes = world._door_boxes
+    monkeypatch.setattr(world, "_door_boxes", lambda: (*boxes(), (door, ((-1e9, -1e9, -1e9), (1e9, 1e9, 1e9)))))
 
 TABLE1 = {"grab-apple": 399, "lights-off": 690, "coffee-on": 532, "open-fridge": 360, "fridge-apple": 399}
 
@@ -269,23 +279,40 @@ def test_a_drop_lands_alike_whatever_the_world_went_through(world_factory):
     assert landed["worn"] == landed["fresh"]
 
 
+def test_a_drop_onto_a_carcass_lands_alike_after_other_drops_beside_the_doors(world_factory, monkeypatch):
+    # Every drop here settles in the client with the doors; in one client that is not reset, the first
+    # drop (onto the floor, metres away) moved where the second lands on cabinet-2's carcass.
+    case = json.loads((DATA / "carcass_drop_history.json").read_text())
+    oid = case["object"]
+    landed = []
+    for history in ((), ("first",)):
+        world = world_factory("open-fridge", cache=False)
+        _beside_the_doors_everywhere(monkeypatch, world)
+        for step in (*history, "second"):
+            world.set_state(_holding(case[step]["state"], oid, Pose(*case[step]["pose"])))
+            assert world.drop().ok
+        landed.append(world.get_state()["bodies"][oid])
+        assert world._settlers[True].drops == len(history) + 1 and False not in world._settlers
+    assert landed[0]["position"][2] > 0.9, "it lands on the carcass"
+    assert landed[1] == landed[0]
+
+
 def test_drops_away_from_the_doors_land_as_they_would_beside_the_doors(world_factory, monkeypatch):
     # Such drops settle in a second client without the openable bodies; it must change no bit.
     split = world_factory("fridge-apple", cache=False)
     whole = world_factory("fridge-apple", cache=False)
-    everywhere = ((-1, ((-1e9, -1e9, -1e9), (1e9, 1e9, 1e9))),)
-    monkeypatch.setattr(whole, "_door_boxes", lambda: everywhere)
+    _beside_the_doors_everywhere(monkeypatch, whole)
     state = split.get_state()
     movable = sorted(k for k, o in split.objects.items() if o.pickupable)
     landed = {"split": [], "whole": []}
     for oid in movable:
-        for pose in list(_poses(split))[::13]:
+        for pose in list(_poses(split))[::23]:
             for name, world in (("split", split), ("whole", whole)):
                 world.set_state(_holding(state, oid, pose))
                 outcome = world.drop()
                 landed[name].append((outcome.ok, world.get_state()["bodies"][oid]))
-    assert whole._doorless is None and split._doorless is not None
-    assert split._doorless.drops > 300, "most drops are away from the doors"
+    assert False not in whole._settlers
+    assert split._settlers[False].drops > 300, "most drops are away from the doors"
     assert landed["split"] == landed["whole"]
 
 
@@ -351,14 +378,38 @@ def test_drops_still_settle_when_the_scene_files_are_gone(tmp_path):
     state = gone.get_state()
     for pose in _poses(here):  # the first pose whose drop settles away from the doors
         here.set_state(_holding(state, "apple", pose))
-        if here.drop().ok and here._doorless is not None:
+        if here.drop().ok and here._settlers.get(False) is not None:
             break
     gone.set_state(_holding(state, "apple", pose))
     assert gone.drop().ok and gone.held is None
     assert gone.get_state()["bodies"]["apple"] == here.get_state()["bodies"]["apple"]
-    assert gone._doorless is None, "settled in the world's own client"
+    assert gone._settlers == {False: None}, "settled in the world's own client"
     gone.close()
     here.close()
+
+
+def test_drops_beside_the_doors_still_settle_when_the_scene_files_go_later(tmp_path, monkeypatch):
+    # The client for drops beside the doors reloads the scene before every drop but its first.
+    scene = tmp_path / "scene"
+    shutil.copytree(resolve_scene("open-fridge"), scene)
+    world = KitchenWorld(str(scene), cache=False)
+    _beside_the_doors_everywhere(monkeypatch, world)
+    state = world.get_state()
+    poses = iter(_poses(world))
+    landed = []
+    for step in range(2):
+        for pose in poses:
+            world.set_state(_holding(state, "apple", pose))
+            if world.drop().ok:
+                landed.append(world.get_state()["bodies"]["apple"])
+                break
+        if step == 0:
+            settler = world._settlers[True]
+            assert settler.drops == 1
+            shutil.rmtree(scene)
+    assert len(landed) == 2 and world.held is None
+    assert world._settlers[True] is None and settler.client < 0, "closed, and the world's own client settled"
+    world.close()
 
 
 def test_lights_off_switch_is_out_of_sight_from_the_crowded_start(world_factory):
