@@ -15,14 +15,15 @@ import shutil
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
-
-import trimesh
+from typing import TYPE_CHECKING, Any
 
 from kitchen_sim.catalogue import CATALOGUE, FACING_YAW, Part, body_parts, door_part, surface_height
 from kitchen_sim.errors import SpecError
 from kitchen_sim.spec import GRID, FurnitureSpec, SceneSpec
 from kitchen_sim.vocabulary import TYPE_INFO
+
+if TYPE_CHECKING:
+    import trimesh
 
 MANIFEST = "scene.json"
 MANIFEST_VERSION = 1
@@ -250,6 +251,11 @@ _STRUCTURE_RGBA = {
 
 
 def _mesh(parts: list[Part]) -> trimesh.Trimesh:
+    # Imported here, not at the top: trimesh pulls in scipy and networkx, which every env would then
+    # import (the world reads this module's constants) for a second of start-up and a heap three
+    # times the size for the garbage collector to walk.
+    import trimesh
+
     meshes = []
     for part in parts:
         if part.shape == "box":
@@ -300,6 +306,8 @@ def _urdf(plan: BodyPlan, mesh_base: str) -> str:
 
 
 def _export(mesh: trimesh.Trimesh) -> bytes:
+    import trimesh
+
     return trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=False,
                                            include_texture=False).encode()
 
