@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import gymnasium
 import numpy as np
 import pytest
@@ -374,3 +377,16 @@ def test_cached_env_matches_physics_on_every_step_of_a_long_random_run(name):
             fresh.reset()
     cached.close()
     fresh.close()
+
+
+def test_making_and_stepping_an_env_leaves_the_mesh_libraries_unimported():
+    # trimesh (with scipy and networkx) is for compiling scenes; importing it would cost every env
+    # process most of a second, and triple the heap the garbage collector walks.
+    code = ("import sys, gymnasium, kitchen_sim\n"
+            "env = gymnasium.make('KitchenSim/FridgeApple-v0')\n"
+            "env.reset(seed=0)\n"
+            "for a in range(12):\n"
+            "    env.step(a)\n"
+            "print(sorted(m for m in ('trimesh', 'scipy', 'networkx') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+    assert done.stdout.strip() == "[]"
