@@ -100,9 +100,13 @@ def load_scene(client: int, scene_dir: Path, manifest: dict[str, Any], *, openab
     room = load_urdf(c, scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0, maximal=True)
     pybullet.setCollisionFilterGroupMask(room, -1, GROUP_STATIC, MASK_RESTING, physicsClientId=c)
     uids: dict[str, int] = {}
+    seen: set[str] = set()
     for k, body in enumerate(manifest["bodies"]):
         try:
             ident, pickupable, opens = body["id"], bool(body["pickupable"]), bool(body["openable"])
+            if ident in seen:
+                raise SceneError(f"{scene_dir / MANIFEST}: bodies[{k}].id: duplicate id {ident!r}")
+            seen.add(ident)
             if opens and not openable:
                 continue
             # Bodies without a joint load as plain rigid bodies: a multibody costs the solver even when fixed.

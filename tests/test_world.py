@@ -368,6 +368,12 @@ def test_malformed_body_entries_name_the_field(tmp_path):
     with pytest.raises(SceneError, match=r"bodies\[\d+\]: a body cannot be both openable and pickupable"):
         KitchenWorld(_edited_scene(tmp_path / "c", "fridge-apple", pickupable_fridge))
 
+    def twin_apple(bodies):
+        bodies.append({**next(b for b in bodies if b["id"] == "apple"), "position": [1.0, 1.0, 0.9]})
+
+    with pytest.raises(SceneError, match=r"bodies\[\d+\]\.id: duplicate id 'apple'"):
+        KitchenWorld(_edited_scene(tmp_path / "d", "fridge-apple", twin_apple))
+
 
 def test_drops_still_settle_when_the_scene_files_are_gone(tmp_path):
     scene = tmp_path / "scene"
