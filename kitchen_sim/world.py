@@ -174,6 +174,7 @@ class KitchenWorld:
         self._footprints_of: dict[tuple[int, int], dict[int, bool]] = {}
         self._door_boxes_at: dict[int, tuple[tuple[int, Box], ...]] = {}
         self._poses: dict[tuple[int, int, int], Pose] = {}
+        self._body_samples: dict[int, tuple[Any, np.ndarray, Target]] = {}
         # Drops settle in clients of their own (`kitchen_sim.settling`), one without the openable
         # bodies and one with them, by whether an openable body can be reached; each is made at its
         # first drop. Keyed by that choice; None marks one whose scene files are gone.
@@ -338,6 +339,7 @@ class KitchenWorld:
         self._door_boxes_at.clear()
         self._reach_cache.clear()
         self._derived.clear()
+        self._body_samples.clear()
         self._sampled = False
         self._changed()
 
@@ -579,28 +581,39 @@ class KitchenWorld:
         return sorted((*static, *lines), key=_ORDER) if lines else static
 
     def _refresh_samples(self) -> None:
-        c = self._client
-        # Only movable bodies change place; the rest keep the samples taken at load.
-        changing = list(self.objects.values()) if not self._sampled else [self.objects[k] for k in self._movable]
-        boxes = [pybullet.getAABB(obj.uid, -1, physicsClientId=c) for obj in changing]
-        if changing:
-            corners = np.array(boxes, dtype=float)
-            samples = sample_points(corners[:, 0], corners[:, 1])
-            for obj, points in zip(changing, samples, strict=True):
-                obj.samples, obj.center = points, points[0]
-        movable = [(obj, box) for obj, box in zip(changing, boxes, strict=True) if obj.pickupable]
-        tokens = {obj.id: self._intern("body", (obj.id, self._body_poses[obj.id])) for obj, _ in movable}
-        self._bodies = tuple((tokens[obj.id], box) for obj, box in movable)
-        # Objects that never move are drawn from the samples taken at load, for as long as the world lives.
+        # Objects that never move keep the samples taken at load, for as long as the world lives.
         if not self._sampled:
+            self._sample([obj for obj in self.objects.values() if obj.id not in self._movable])
             self._static_targets = TargetSet([Target(k, oid, self.objects[oid].uid, oid, self.objects[oid].samples)
                                               for k, oid in enumerate(self._order) if oid not in self._movable])
-        self._movable_targets = tuple(Target(k, oid, self.objects[oid].uid, tokens[oid], self.objects[oid].samples)
-                                      for k, oid in enumerate(self._order) if oid in tokens and oid != self.held)
+        # A movable body's box and samples are kept per place (its token): a new world moves one body.
+        tokens = {name: self._intern("body", (name, self._body_poses[name])) for name in self._movable}
+        known = self._body_samples
+        missing = [self.objects[name] for name, token in tokens.items() if token not in known]
+        for obj, box in zip(missing, self._sample(missing), strict=True):
+            known[tokens[obj.id]] = (box, obj.samples, Target(self._order.index(obj.id), obj.id, obj.uid,
+                                                              tokens[obj.id], obj.samples))
+        for name, token in tokens.items():
+            obj = self.objects[name]
+            obj.samples = known[token][1]
+            obj.center = obj.samples[0]
+        self._bodies = tuple((token, known[token][0]) for token in tokens.values())
+        self._movable_targets = tuple(sorted((known[token][2] for name, token in tokens.items() if name != self.held),
+                                             key=_ORDER))
         # Uncached, every percept draws every line at once.
         self._all_targets = TargetSet(self._static_targets.targets + self._movable_targets)
         self._last_percept: tuple[Any, Any, Any] = (None, None, None)
         self._sampled = True
+
+    def _sample(self, objects: list[WorldObject]) -> list[Any]:
+        """Read each object's box from PyBullet and set its sample points; return the boxes."""
+        c = self._client
+        boxes = [pybullet.getAABB(obj.uid, -1, physicsClientId=c) for obj in objects]
+        if objects:
+            corners = np.array(boxes, dtype=float)
+            for obj, points in zip(objects, sample_points(corners[:, 0], corners[:, 1]), strict=True):
+                obj.samples, obj.center = points, points[0]
+        return boxes
 
     # -- signatures ----------------------------------------------------------------------------
 
