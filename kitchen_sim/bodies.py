@@ -28,7 +28,7 @@ RAY_MASK = GROUP_STATIC | GROUP_MOVABLE
 #: default filter mode is OR). Bodies at rest admit no group but the rays', so they never pair with
 #: each other: while a dropped object settles, the solver and the narrow phase see only the pairs of
 #: the falling body, whose mask admits everything. (Two bodies at rest never exchange forces, and
-#: with the solver run to its full iteration count, see `kitchen_sim.bullet.connect`, their pairs
+#: with the solver run to its full iteration count, see `kitchen_sim.bullet.configure`, their pairs
 #: change no settled pose: they only cost time.) Queries (closest points, rays) ignore these masks.
 #: Bit 1 is the group PyBullet gives a ray, which a body's mask must admit for rays to hit it.
 RAY_GROUP = 1

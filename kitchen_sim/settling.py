@@ -1,20 +1,26 @@
 """Settling a dropped object: a short fixed-step simulation in which it is the only body that moves.
 
 The solver runs its full iteration count (`kitchen_sim.bullet.configure`) and bodies at rest pair
-with nothing (`kitchen_sim.bodies`), so where a falling body lands depends on the bodies it touches
-and their places, not on what else is in the client, nor on the drops before it. In a kitchen with
-openable bodies, drops settle in clients of their own (`SettlingClient`), never in the world's:
+with nothing (`kitchen_sim.bodies`), so where a falling body lands on rigid bodies depends on the
+bodies it touches and their places, not on what else is in the client, nor on the drops before it;
+a multibody needs more (below). In a kitchen with
+openable bodies, drops settle in clients of their own (`SettlingClient`), not in the world's:
 
 - A drop that cannot reach an openable body settles in a client holding the kitchen without them.
   The door multibodies are most of a settling step's cost, and leaving them out changes no bit.
 - A drop beside an openable body (a multibody: a fridge or cabinet with its door) settles in a
   client holding every body, reset and loaded again before each such drop. A contact with a
-  multibody is not local as a rigid one is: it depends, in the last digits, on bodies far from it,
-  and on state that earlier drops leave behind and that nothing short of a reset clears (not a fresh
-  solver, not ``restoreState``, not reloading the multibodies). An object landing on a carcass after
-  other drops in one client landed micrometres away from where a fresh world puts it. A reset client
-  holding the whole kitchen is a fresh world, so every drop lands as in a world that never dropped
-  anything; the reload costs about 12 ms, and few drops are beside a door.
+  multibody reads state that earlier drops leave behind and that nothing short of a reset clears
+  (not a fresh solver, not ``restoreState``, not reloading the multibodies): an object landing on a
+  carcass after other drops in one client landed micrometres away from where a fresh world puts it.
+  It also depends, in the last digits, on which other bodies the client holds, even far ones,
+  though not on where they stand; so the client holds the whole kitchen, as the world does, and the
+  drop cache may still key a landing by the bodies near it. A reset client is then a fresh world,
+  and every drop lands as in a world that never dropped anything; the reload costs about 12 ms, and
+  few drops are beside a door.
+
+Where the scene's files are gone, drops settle in the world's own client instead (see
+`KitchenWorld._settle`), and the rare dependence on earlier drops beside a door returns.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from kitchen_sim.bullet import pybullet
+from kitchen_sim.compiler import OPEN_ANGLE
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.errors import SceneError, SpecError, UnknownKitchenError
 from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene
@@ -297,6 +298,27 @@ def test_a_drop_onto_a_carcass_lands_alike_after_other_drops_beside_the_doors(wo
     assert landed[1] == landed[0]
 
 
+def test_drops_beside_open_doors_land_as_in_a_fresh_world(world_factory):
+    # In front of open-fridge's fridge with every door open, each object lands on the floor where the
+    # shut door would have been; a client that kept its doors shut would push it aside.
+    world = world_factory("open-fridge", cache=False)
+    state = world.get_state()
+    for door in world._openable:
+        state["joints"][door] = OPEN_ANGLE
+        state["states"][door]["isOpen"] = True
+    pose = Pose(9, 5, 0)
+    for oid in ("apple", "egg", "cup", "potato"):
+        world.set_state(_holding(state, oid, pose))
+        assert world.drop().ok
+        # A fresh world's first drop, settled in its own client: no history, doors as the snapshot has them.
+        fresh = world_factory("open-fridge", cache=False)
+        fresh._settlers = {True: None, False: None}
+        fresh.set_state(_holding(state, oid, pose))
+        assert fresh.drop().ok
+        assert world.get_state()["bodies"][oid] == fresh.get_state()["bodies"][oid]
+    assert world._settlers[True].drops == 4 and False not in world._settlers
+
+
 def test_drops_away_from_the_doors_land_as_they_would_beside_the_doors(world_factory, monkeypatch):
     # Such drops settle in a second client without the openable bodies; it must change no bit.
     split = world_factory("fridge-apple", cache=False)
@@ -416,6 +438,11 @@ def test_drops_beside_the_doors_still_settle_when_the_scene_files_go_later(tmp_p
     assert len(landed) == 2 and world.held is None
     assert world._settlers[True] is None and settler.client < 0, "closed, and the world's own client settled"
     world.close()
+    # That client had settled nothing before, so the drop lands as in a fresh world.
+    fresh = KitchenWorld("open-fridge", cache=False)
+    fresh.set_state(_holding(state, "apple", pose))
+    assert fresh.drop().ok and fresh.get_state()["bodies"]["apple"] == landed[1]
+    fresh.close()
 
 
 def test_lights_off_switch_is_out_of_sight_from_the_crowded_start(world_factory):
