@@ -40,10 +40,11 @@ class SubGoal:
         return f"{self.action.name}({self.object_type})"
 
 
-_Step = tuple[tuple[int, ...], Pose, np.ndarray, float, bool, dict[str, Any], int]
-"""A cached transition: the state key it leads to, the pose, observation, reward, termination and
-info `step` returns, and the world signature. A plain tuple: it is built on every new transition and
-unpacked on every repeated one, and a tuple display costs less than calling a class's ``__init__``."""
+_Step = tuple[tuple[int, ...], Pose, np.ndarray, float, bool, dict[str, Any]]
+"""A cached transition: the state key it leads to (which holds the world signature), the pose, and the
+observation, reward, termination and info `step` returns. A plain tuple: it is built on every new
+transition and unpacked on every repeated one, and a tuple display costs less than calling a
+class's ``__init__``."""
 
 
 class _View(NamedTuple):
@@ -61,8 +62,8 @@ _ROTATE = {int(Actions.RotateLeft): 1, int(Actions.RotateRight): -1}
 _MOVE_SIGN = {int(Actions.MoveAhead): (1, 0), int(Actions.MoveBack): (-1, 0), int(Actions.MoveRight): (0, -1),
               int(Actions.MoveLeft): (0, 1)}
 _DROP = int(Actions.DropHandObject)
-_SUBGOAL = 4
-"""Where a state key (`KitchenEnv._state_key`) holds the sub-goal."""
+_SIGNATURE, _SUBGOAL = 3, 4
+"""Where a state key (`KitchenEnv._state_key`) holds the world signature and the sub-goal."""
 _NAMES = tuple(a.name for a in ACTIONS)
 """Action names by index: an Enum's ``name`` is a Python-level property."""
 _CAPABILITY = {Actions.PickupObject: "pickupable", Actions.OpenObject: "openable", Actions.CloseObject: "openable",
@@ -367,12 +368,12 @@ class KitchenEnv(gymnasium.Env):
         obs = self._observe(percept)
         self._key = self._state_key()
         if self._replayable:
-            self._steps[key] = (self._key, self.world.pose, obs, reward, done, info, self.world.signature)
+            self._steps[key] = (self._key, self.world.pose, obs, reward, done, info)
         return obs.copy(), reward, done, False, dict(info)
 
     def _replay(self, hit: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        key, pose, obs, reward, terminated, info, signature = hit
-        self.world.restore(signature, pose)
+        key, pose, obs, reward, terminated, info = hit
+        self.world.restore(key[_SIGNATURE], pose)
         self.subgoal = key[_SUBGOAL]
         self._key = key
         return obs.copy(), reward, terminated, False, dict(info)

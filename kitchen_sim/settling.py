@@ -3,8 +3,8 @@
 The solver runs its full iteration count (`kitchen_sim.bullet.configure`) and bodies at rest pair
 with nothing (`kitchen_sim.bodies`), so where a falling body lands on rigid bodies depends on the
 bodies it touches and their places, not on what else is in the client, nor on the drops before it;
-a multibody needs more (below). In a kitchen with
-openable bodies, drops settle in clients of their own (`SettlingClient`), not in the world's:
+a multibody needs more (below). In a kitchen with openable bodies, drops settle in clients of their
+own (`SettlingClient`), not in the world's:
 
 - A drop that cannot reach an openable body settles in a client holding the kitchen without them.
   The door multibodies are most of a settling step's cost, and leaving them out changes no bit.
