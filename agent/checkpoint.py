@@ -38,13 +38,19 @@ def _flatten(value: Any, prefix: str, tensors: dict[str, torch.Tensor]) -> Any:
 
 
 def _unflatten(skeleton: Any, tensors: dict[str, torch.Tensor]) -> Any:
-    if "tensor" in skeleton:
-        return tensors[skeleton["tensor"]]
-    if "dict" in skeleton:
-        return {k: _unflatten(v, tensors) for k, v in skeleton["dict"]}
-    if "list" in skeleton:
-        return [_unflatten(v, tensors) for v in skeleton["list"]]
-    return skeleton["value"]
+    """Rebuild what `_flatten` took apart; a node of another shape raises ValueError, a lost tensor KeyError."""
+    if not isinstance(skeleton, dict) or len(skeleton) != 1:
+        raise ValueError(f"unexpected node {str(skeleton)[:60]}")
+    ((kind, body),) = skeleton.items()
+    if kind == "tensor":
+        return tensors[body]
+    if kind == "dict":
+        return {k: _unflatten(v, tensors) for k, v in body}
+    if kind == "list":
+        return [_unflatten(v, tensors) for v in body]
+    if kind == "value":
+        return body
+    raise ValueError(f"unexpected node kind {kind!r}")
 
 
 def save_checkpoint(path: str | os.PathLike[str], state: dict[str, Any], meta: dict[str, Any]) -> Path:
@@ -93,16 +99,22 @@ def load_checkpoint(path: str | os.PathLike[str], *, kind: str | None = None) ->
         raise CheckpointError(f"{path}: not a kitchen_sim checkpoint (no {_META_KEY})")
     try:
         doc = json.loads(tensors[_META_KEY].numpy().tobytes().decode())
-    except (ValueError, UnicodeDecodeError) as exc:
+    except (ValueError, TypeError, AttributeError, UnicodeDecodeError) as exc:
         raise CheckpointError(f"{path}: corrupt checkpoint metadata ({exc})") from exc
+    if not isinstance(doc, dict):
+        raise CheckpointError(f"{path}: corrupt checkpoint metadata (a {type(doc).__name__}, not a mapping)")
     if doc.get("format") != FORMAT or doc.get("version") != VERSION:
         raise CheckpointError(f"{path}: unsupported checkpoint format {doc.get('format')!r} "
                               f"version {doc.get('version')!r} (expected {FORMAT!r} version {VERSION})")
-    meta = doc["meta"]
+    meta = doc.get("meta")
+    if not isinstance(meta, dict):
+        raise CheckpointError(f"{path}: corrupt checkpoint metadata (meta is {meta!r}, not a mapping)")
     if kind is not None and meta.get("kind") != kind:
         raise CheckpointError(f"{path}: holds a {meta.get('kind')!r} checkpoint, expected {kind!r}")
     try:
-        state = _unflatten(doc["state"], tensors)
-    except (KeyError, TypeError) as exc:
+        state = _unflatten(doc.get("state"), tensors)
+    except KeyError as exc:
         raise CheckpointError(f"{path}: corrupt checkpoint, tensor {exc} is missing") from exc
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise CheckpointError(f"{path}: corrupt checkpoint structure ({type(exc).__name__}: {exc})") from exc
     return state, meta

@@ -122,11 +122,12 @@ class Trainer:
         """Create the run directory and its config; the directory must not hold a run already."""
         if (self.run_dir / CONFIG).exists():
             raise FileExistsError(f"{self.run_dir} already holds a run (use --resume {self.run_dir} to continue it)")
+        # Planned first: a kitchen whose task cannot be done leaves no half-made run behind.
+        self.kitchens = [KitchenProgress(name, plan(scene).length)
+                         for name, scene in zip(self.names, self.config.kitchens, strict=True)]
         self.run_dir.mkdir(parents=True, exist_ok=True)
         write_text_atomically(self.run_dir / CONFIG, json.dumps(self.config.to_json(), indent=2) + "\n")
         write_text_atomically(self.run_dir / METRICS, ",".join(METRIC_FIELDS) + "\n")
-        self.kitchens = [KitchenProgress(name, plan(scene).length)
-                         for name, scene in zip(self.names, self.config.kitchens, strict=True)]
 
     def run(self) -> dict[str, Any]:
         """Train every remaining phase, then evaluate the saved policies and draw the plots.

@@ -11,7 +11,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from kitchen_sim.actions import ACTIONS, Actions, to_action
+from kitchen_sim.actions import ACTIONS, INTERACTION_ACTIONS, Actions, to_action
 from kitchen_sim.encoding import encode, obs_size
 from kitchen_sim.visibility import HEADING_VECTORS, Percept
 from kitchen_sim.world import KitchenWorld, Outcome, Pose
@@ -21,6 +21,8 @@ REWARD_MODES = ("paper", "potential")
 POSITION_BOUND = 100.0
 """Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
 STATE_VERSION = 1
+MIN_REACH = 1.0
+"""Metres: the shortest reach for which Figure 1's reachable term (0.5) pays at least its visible term (0.5 / d)."""
 
 
 @dataclass(frozen=True)
@@ -134,7 +136,7 @@ class KitchenEnv(gymnasium.Env):
     ## Arguments
     ``scene`` (bundled name, spec path or scene directory), ``obs_mode`` (``paper`` | ``goal``),
     ``interaction_target`` (``nearest`` | ``goal``), ``fov`` (degrees, 90), ``visibility_distance``
-    (m, 2.0), ``reach_distance`` (m, 1.5), ``cache`` (True), ``task`` (a list of (action, type)
+    (m, 2.0), ``reach_distance`` (m, 1.5, at least 1), ``cache`` (True), ``task`` (a list of (action, type)
     pairs overriding the spec's task), ``reward`` (``paper`` | ``potential``), ``gamma`` (0.99, for
     the potential), ``render_mode`` (None | ``rgb_array``).
 
@@ -163,6 +165,10 @@ class KitchenEnv(gymnasium.Env):
             raise ValueError(f"Unknown reward: {reward!r} (expected one of {REWARD_MODES})")
         if not 0 < gamma <= 1:
             raise ValueError(f"gamma must lie in (0, 1], got {gamma}")
+        if reach_distance < MIN_REACH:
+            # Figure 1 pays 0.5 for a reachable goal and 0.5 / distance for one only seen: a shorter
+            # reach would pay more for seeing the goal out of reach than for reaching it.
+            raise ValueError(f"reach_distance must be at least {MIN_REACH} m, got {reach_distance}")
         self.reward_mode = reward
         self.gamma = gamma
         if interaction_target not in TARGET_RULES:
@@ -185,7 +191,10 @@ class KitchenEnv(gymnasium.Env):
         self._task: tuple[SubGoal, ...] = tuple(SubGoal(to_action(a), t) for a, t in raw_task)
         if not self.task:
             raise ValueError("a task needs at least one sub-goal")
-        for goal in self.task:
+        for k, goal in enumerate(self.task):
+            if goal.action not in INTERACTION_ACTIONS:
+                raise ValueError(f"task[{k}]: {goal.action.name} is not an interaction action "
+                                 f"(expected one of {[a.name for a in INTERACTION_ACTIONS]})")
             if not self.world.object_ids(goal.object_type):
                 raise ValueError(f"{self.world.name}: the task needs a {goal.object_type}, and the kitchen has none")
         self.action_space = spaces.Discrete(len(ACTIONS))
@@ -195,22 +204,53 @@ class KitchenEnv(gymnasium.Env):
         low[252:255] = (-POSITION_BOUND, -POSITION_BOUND, 0.0)
         high[252:255] = (POSITION_BOUND, POSITION_BOUND, 3.0)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
-        self.subgoal = 0
+        self._subgoal = 0
         self._subgoal_signatures: dict[int, int] = {}
+        self._epoch = self.world.epoch
         self._steps: dict[tuple[Any, ...], _Step] = {}
         self._obs: dict[tuple[Any, ...], np.ndarray] = {}
         self._views: dict[tuple[int, int], _View] = {}
         self._last_view: tuple[Percept | None, int, _View | None] = (None, -1, None)
         self._targets: dict[tuple[int, int], str | None] = {}
-        self._key = self._state_key()
+        self._sync()
 
     # -- state ---------------------------------------------------------------------------------
+
+    def _sync(self) -> None:
+        """Take the world's state as the env's.
+
+        Every cached transition is forgotten first if the world's caches were invalidated since
+        (`KitchenWorld.invalidate_caches`).
+        """
+        world = self.world
+        if world.epoch != self._epoch:
+            self._epoch = world.epoch
+            for table in (self._steps, self._obs, self._views, self._targets, self._subgoal_signatures):
+                table.clear()
+            self._last_view = (None, -1, None)
+        self._key = self._state_key()
+        # The pose object itself: `step` notices a world moved by anything but this env by identity.
+        self._at = world.pose
+
+    def restore_key(self, key: tuple[int, ...]) -> None:
+        """Return to a state seen before, by its state key: the planner's fast `set_state`.
+
+        Args:
+            key: A state key this env built (`unpack_key`).
+
+        Raises:
+            KeyError: If the world never had the key's signature.
+        """
+        pose, signature, subgoal = self.unpack_key(key)
+        self.world.restore(signature, pose)
+        self._subgoal = subgoal
+        self._sync()
 
     def _state_key(self) -> tuple[int, ...]:
         # Flat ints: the garbage collector stops tracking a plain tuple of ints (not one holding a Pose),
         # and the transition table holds one per transition.
         i, j, heading = self.world.pose
-        return (i, j, heading, self.world.signature, self.subgoal)
+        return (i, j, heading, self.world.signature, self._subgoal)
 
     @staticmethod
     def unpack_key(key: tuple[int, ...]) -> tuple[Pose, int, int]:
@@ -231,7 +271,7 @@ class KitchenEnv(gymnasium.Env):
         Returns:
             ``{"version", "world", "subgoal"}``.
         """
-        return {"version": STATE_VERSION, "world": self.world.get_state(), "subgoal": self.subgoal}
+        return {"version": STATE_VERSION, "world": self.world.get_state(), "subgoal": self._subgoal}
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore a snapshot from `get_state`; the same observations follow.
@@ -249,8 +289,8 @@ class KitchenEnv(gymnasium.Env):
         if not isinstance(subgoal, int) or not 0 <= subgoal <= len(self.task):
             raise ValueError(f"snapshot sub-goal {subgoal!r} does not fit a task of {len(self.task)} sub-goals")
         self.world.set_state(state["world"])
-        self.subgoal = subgoal
-        self._key = self._state_key()
+        self._subgoal = subgoal
+        self._sync()
 
     @property
     def task(self) -> tuple[SubGoal, ...]:
@@ -258,9 +298,19 @@ class KitchenEnv(gymnasium.Env):
         return self._task
 
     @property
+    def state_key(self) -> tuple[int, ...]:
+        """The current state's key: pose, world signature and sub-goal (`unpack_key`); equal keys, equal states."""
+        return self._key
+
+    @property
+    def subgoal(self) -> int:
+        """How many sub-goals are done: the index of the current one."""
+        return self._subgoal
+
+    @property
     def current_subgoal(self) -> SubGoal | None:
         """The sub-goal being worked on, or None when the task is complete."""
-        return self._task[self.subgoal] if self.subgoal < len(self._task) else None
+        return self._task[self._subgoal] if self._subgoal < len(self._task) else None
 
     # -- gymnasium API -------------------------------------------------------------------------
 
@@ -282,6 +332,7 @@ class KitchenEnv(gymnasium.Env):
         subgoal = (options or {}).get("subgoal", 0)
         if not isinstance(subgoal, int) or isinstance(subgoal, bool) or not 0 <= subgoal < len(self.task):
             raise ValueError(f"subgoal option {subgoal!r} does not fit a task of {len(self.task)} sub-goals")
+        self._sync()
         self.world.reset()
         if subgoal:
             self.world.restore(self._subgoal_signature(subgoal), self.world.start_pose)
@@ -289,8 +340,8 @@ class KitchenEnv(gymnasium.Env):
             cells = sorted(self.world.reachable_cells())
             i, j = cells[int(self.np_random.integers(len(cells)))]
             self.world.pose = Pose(i, j, int(self.np_random.integers(4)))
-        self.subgoal = subgoal
-        self._key = self._state_key()
+        self._subgoal = subgoal
+        self._sync()
         percept = self.world.percept()
         info = self._info(percept, Outcome(True), None, False)
         return self._observe(percept).copy(), info
@@ -306,7 +357,7 @@ class KitchenEnv(gymnasium.Env):
         signature = self._subgoal_signature(k - 1) if k > 1 else self.world.signature
         world = self.world
         world.restore(signature, world.start_pose)
-        self.subgoal = k - 1
+        self._subgoal = k - 1
         goal = self.task[k - 1]
         ids = set(world.object_ids(goal.object_type))
         done = False
@@ -346,12 +397,25 @@ class KitchenEnv(gymnasium.Env):
             index = int(to_action(action))
         if not 0 <= index < len(ACTIONS):
             raise ValueError(f"Unknown action: {action}")
+        world = self.world
+        if world.pose is not self._at or world.signature != self._key[_SIGNATURE]:
+            # The world was changed by other means than this env's steps (its `set_state`, say).
+            self._sync()
         # Keys hold the plain int: hashing an Enum member runs Python code, an int does not.
         key = (self._key, index)
         if self._replayable:
             hit = self._steps.get(key)
             if hit is not None:
-                return self._replay(hit)
+                # A repeated visit, inlined: it is most steps once the table is warm.
+                after, pose, obs, reward, terminated, info = hit
+                if after[_SIGNATURE] == world.signature:
+                    world.pose = pose
+                else:
+                    world.restore(after[_SIGNATURE], pose)
+                self._subgoal = after[_SUBGOAL]
+                self._key = after
+                self._at = pose
+                return obs.copy(), reward, terminated, False, dict(info)
         a = ACTIONS[index]
         before = self._shaping(self.world.percept()) if self.reward_mode == "potential" else 0.0
         outcome = self._act(index)
@@ -360,23 +424,17 @@ class KitchenEnv(gymnasium.Env):
         goal = self.current_subgoal
         if outcome.ok and goal is not None and a is goal.action and self._fits_goal(outcome.target, goal):
             completed = True
-            self.subgoal += 1
-            done = self.subgoal == len(self.task)
+            self._subgoal += 1
+            done = self._subgoal == len(self.task)
         percept = self.world.percept()
         reward = self._reward(outcome, completed, percept, before)
         info = self._info(percept, outcome, a, completed)
         obs = self._observe(percept)
         self._key = self._state_key()
+        self._at = world.pose
         if self._replayable:
             self._steps[key] = (self._key, self.world.pose, obs, reward, done, info)
         return obs.copy(), reward, done, False, dict(info)
-
-    def _replay(self, hit: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        key, pose, obs, reward, terminated, info = hit
-        self.world.restore(key[_SIGNATURE], pose)
-        self.subgoal = key[_SUBGOAL]
-        self._key = key
-        return obs.copy(), reward, terminated, False, dict(info)
 
     def _fits_goal(self, target: str | None, goal: SubGoal) -> bool:
         return target is not None and self.world.objects[target].type == goal.object_type
@@ -448,9 +506,9 @@ class KitchenEnv(gymnasium.Env):
         """Return what the percept means for the current sub-goal, cached under the percept's token."""
         last = self._last_view
         # Uncached percepts have no token; one step asks twice (reward, info) about the same one.
-        if last[0] is percept and last[1] == self.subgoal:
+        if last[0] is percept and last[1] == self._subgoal:
             return last[2]
-        key = (percept.token, self.subgoal)
+        key = (percept.token, self._subgoal)
         hit = self._views.get(key) if percept.token >= 0 else None
         if hit is not None:
             return hit
@@ -464,20 +522,20 @@ class KitchenEnv(gymnasium.Env):
                      percept.reachable)
         if percept.token >= 0:
             self._views[key] = view
-        self._last_view = (percept, self.subgoal, view)
+        self._last_view = (percept, self._subgoal, view)
         return view
 
     def _info(self, percept: Percept, outcome: Outcome, a: Actions | None, completed: bool) -> dict[str, Any]:
         view = self._view(percept)
         pose = self.world.pose
         return {
-            "success": self.subgoal == len(self.task),
+            "success": self._subgoal == len(self.task),
             "failed": not outcome.ok,
             "fail_reason": outcome.reason,
             "action": _NAMES[a] if a is not None else None,
             "target": outcome.target,
             "subgoal_completed": completed,
-            "subgoal": self.subgoal,
+            "subgoal": self._subgoal,
             "goal_visible": view.goal_visible,
             "goal_reachable": view.goal_reachable,
             "pose": (pose.i, pose.j, pose.heading),
@@ -489,7 +547,7 @@ class KitchenEnv(gymnasium.Env):
     def _observe(self, percept: Percept) -> np.ndarray:
         # The token stands for the pose, the doors, the held object and the bodies in view; with the
         # switches and the sub-goal that is everything an observation shows.
-        key = (percept.token, self.world.switches, self.subgoal)
+        key = (percept.token, self.world.switches, self._subgoal)
         if self.cache:
             hit = self._obs.get(key)
             if hit is not None:

@@ -15,8 +15,9 @@ import itertools
 import math
 import os
 from collections import deque
+from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -24,14 +25,17 @@ from kitchen_sim.actions import ACTIONS, Actions
 from kitchen_sim.bodies import GROUP_STATIC
 from kitchen_sim.bullet import pybullet
 from kitchen_sim.env import KitchenEnv
+from kitchen_sim.errors import KitchenSimError
 from kitchen_sim.sightlines import RAY_OVERSHOOT
 from kitchen_sim.visibility import HEADING_VECTORS
 from kitchen_sim.world import Pose
 
 DEFAULT_MAX_STATES = 400_000
+State = TypeVar("State", bound=Hashable)
+Action = TypeVar("Action")
 
 
-class PlanningError(RuntimeError):
+class PlanningError(KitchenSimError, RuntimeError):
     """The task cannot be completed, or the search exceeded its state budget."""
 
 
@@ -76,18 +80,11 @@ class _Searcher:
         if sig not in self.snapshots:
             self.snapshots[sig] = self.env.world.get_state()
 
-    def goto(self, key: tuple[Any, ...]) -> None:
-        pose, sig, subgoal = KitchenEnv.unpack_key(key)
-        env = self.env
-        env.world.restore(sig, pose)
-        env.subgoal = subgoal
-        env._key = key
-
     def step(self, key: tuple[Any, ...], action: Actions) -> tuple[tuple[Any, ...], bool, bool]:
-        self.goto(key)
+        self.env.restore_key(key)
         _, _, terminated, _, info = self.env.step(action)
         self._remember()
-        return self.env._key, terminated, info["failed"]
+        return self.env.state_key, terminated, info["failed"]
 
 
 def _relaxed_goal_poses(env: KitchenEnv, object_type: str) -> set[Pose]:
@@ -160,7 +157,7 @@ def plan(
     if env.interaction_target != "nearest":
         raise ValueError("the planner needs interaction_target='nearest', whose transitions are deterministic")
     search = _Searcher(env)
-    start = env._key
+    start = env.state_key
     if heuristic:
         bounds = [_pose_distances(env, _relaxed_goal_poses(env, g.object_type)) for g in env.task]
         initial = search.snapshots[KitchenEnv.unpack_key(start)[1]]["bodies"]
@@ -173,9 +170,6 @@ def plan(
             ids = env.world.object_ids(env.task[subgoal].object_type)
             moved[(sig, subgoal)] = any(bodies[i] != initial[i] for i in ids if i in bodies)
         return moved[(sig, subgoal)]
-    parents: dict[tuple[Any, ...], tuple[tuple[Any, ...], Actions] | None] = {start: None}
-    depth = {start: 0}
-    counter = itertools.count()
 
     def bound(key: tuple[Any, ...]) -> float:
         if not heuristic:
@@ -188,35 +182,80 @@ def plan(
             return remaining
         return bounds[subgoal].get(pose, math.inf) + remaining
 
-    frontier = [(bound(start), next(counter), start)]
-    expanded = 0
-    goal: tuple[Any, ...] | None = None
-    while frontier and goal is None:
-        f, _, key = heapq.heappop(frontier)
-        if math.isinf(f):
-            break
-        expanded += 1
-        if expanded > max_states:
-            raise PlanningError(f"{env.world.name}: no plan found within {max_states} states")
+    def successors(key: tuple[Any, ...]) -> Iterator[tuple[Actions, tuple[Any, ...], bool]]:
         for action in ACTIONS:
             nxt, terminated, failed = search.step(key, action)
-            if failed or nxt in parents:
+            if not failed:
+                yield action, nxt, terminated
+
+    try:
+        actions, keys, expanded = shortest_path(start, successors, bound, max_states)
+    except PlanningError as exc:
+        raise PlanningError(f"{env.world.name}: {exc}") from None
+    env.restore_key(keys[-1])
+    return Plan(env.world.name, tuple(actions), tuple(KitchenEnv.unpack_key(k)[0] for k in keys), expanded)
+
+
+def shortest_path(start: State, successors: Callable[[State], Iterator[tuple[Action, State, bool]]],
+                  bound: Callable[[State], float], max_states: int) -> tuple[list[Action], list[State], int]:
+    """A* with unit action costs: a shortest action sequence from a state to a terminal one.
+
+    Ties in the bound go to the state reached first, so with a bound of 0 this is breadth-first
+    search. The bound need only be admissible (never above the actions left), not consistent: a
+    state reached again by a shorter path is expanded again, and the search ends only when no
+    state left to expand can lead to a terminal sooner than the best one found.
+
+    Args:
+        start: The first state.
+        successors: Per state, ``(action, next state, whether it is terminal)`` for each action
+            that does not fail, in the order to try them; a terminal one ends the state's list.
+        bound: A lower bound on the actions left from a non-terminal state (``inf`` if none can lead
+            to a terminal).
+        max_states: Give up after expanding this many states.
+
+    Returns:
+        ``(actions, states, expanded)``: the actions, the states with ``start`` first, and how many
+        states were expanded.
+
+    Raises:
+        PlanningError: If no terminal state can be reached, or the budget runs out first.
+    """
+    parents: dict[State, tuple[State, Action] | None] = {start: None}
+    depth = {start: 0}
+    counter = itertools.count()
+    # Every state on the frontier is short of a terminal, so at least one action more: the floor of
+    # 1 lets breadth-first search (bound 0) stop at its first terminal, which is then the nearest.
+    frontier = [(max(bound(start), 1), next(counter), 0, start)]
+    expanded = 0
+    goal: State | None = None
+    while frontier and (goal is None or frontier[0][0] < depth[goal]):
+        f, _, d, key = heapq.heappop(frontier)
+        if math.isinf(f):
+            break
+        if d != depth[key]:
+            continue  # reached again by a shorter path since it was queued
+        expanded += 1
+        if expanded > max_states:
+            raise PlanningError(f"no plan found within {max_states} states")
+        for action, nxt, terminated in successors(key):
+            if depth.get(nxt, math.inf) <= d + 1:
                 continue
             parents[nxt] = (key, action)
-            depth[nxt] = depth[key] + 1
+            depth[nxt] = d + 1
             if terminated:
-                goal = nxt
+                if goal is None or depth[nxt] < depth[goal]:
+                    goal = nxt
                 break
-            heapq.heappush(frontier, (depth[nxt] + bound(nxt), next(counter), nxt))
+            heapq.heappush(frontier, (d + 1 + max(bound(nxt), 1), next(counter), d + 1, nxt))
     if goal is None:
-        raise PlanningError(f"{env.world.name}: the task cannot be completed from the start pose")
-    actions: list[Actions] = []
-    keys = [goal]
+        raise PlanningError("the task cannot be completed from the start pose")
+    actions: list[Action] = []
+    states = [goal]
     node = goal
-    while parents[node] is not None:
-        node, action = parents[node]  # type: ignore[misc]
+    while (link := parents[node]) is not None:
+        node, action = link
         actions.append(action)
-        keys.append(node)
+        states.append(node)
     actions.reverse()
-    keys.reverse()
-    return Plan(env.world.name, tuple(actions), tuple(KitchenEnv.unpack_key(k)[0] for k in keys), expanded)
+    states.reverse()
+    return actions, states, expanded

@@ -36,6 +36,7 @@ from kitchen_sim.kitchens import resolve_scene
 from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
 from kitchen_sim.settling import PARK, BodyPose, SettlingClient, settle
 from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast_rays, sight_lines
+from kitchen_sim.snapshots import ROUND, parse_snapshot
 from kitchen_sim.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
 from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
 
@@ -48,8 +49,6 @@ SWING_STEPS = 9
 """Intermediate door angles checked when a door swings."""
 QUERY_KINDS = ("percept", "collision", "drop")
 """The kinds of PyBullet query that `KitchenWorld.queries` counts."""
-ROUND = 5
-"""Decimals kept for settled object poses, so snapshots and signatures are exact."""
 
 
 
@@ -139,6 +138,10 @@ class KitchenWorld:
 
     Attributes:
         queries: How many times PyBullet has been asked, by kind (`QUERY_KINDS`).
+        signature: The world-state signature, an id for the geometry (doors, object poses, held
+            object), the switch states and the `epoch`; equal ids mean equal states, within one
+            world. A plain attribute, since every env step reads it; only the world sets it.
+        epoch: How many times `invalidate_caches` was called; part of every signature made since.
     """
 
     def __init__(self, kitchen: str | os.PathLike[str], *, fov: float = 90.0, visibility_distance: float = 2.0,
@@ -180,6 +183,7 @@ class KitchenWorld:
         # first drop. Keyed by that choice; None marks one whose scene files are gone.
         self._settlers: dict[bool, SettlingClient | None] = {}
         self.queries: Counter[str] = Counter()
+        self.epoch = 0
         # Never reset, so a token is never reused for another view, even across invalidate_caches.
         self._tokens = itertools.count()
         self._ray_reach = self.camera.visibility_distance + RAY_OVERSHOOT
@@ -202,7 +206,7 @@ class KitchenWorld:
         self._records: dict[int, tuple[Any, ...]] = {}
         self._changed()
         self._initial = self.get_state()
-        self._initial_signature = self._signature
+        self._initial_signature = self.signature
 
     def _load(self) -> None:
         c = self._client
@@ -317,7 +321,12 @@ class KitchenWorld:
         """Forget every cached answer: call after moving bodies directly through PyBullet.
 
         The movable bodies' poses and the doors' angles are read back from PyBullet, so snapshots
-        and signatures describe the world as it now is; states recorded before stay restorable.
+        and signatures describe the world as it now is: a door at any angle but 0 is open, and a
+        held object moved away from where held objects wait is let go. States recorded before stay
+        restorable. Every signature from now on is new (`epoch` counts the calls), so an env's
+        cached transitions are not replayed into the changed world. Drops settle in the world's own
+        client from now on: the settling clients load the scene's files, which know nothing of what
+        was moved here.
         """
         c = self._client
         for name in self._movable:
@@ -325,6 +334,15 @@ class KitchenWorld:
         for name in self._openable:
             obj = self.objects[name]
             self._set_joint(name, pybullet.getJointState(obj.uid, obj.door_joint, physicsClientId=c)[0], obj)
+            obj.states["isOpen"] = self._joints[name] != 0.0
+        if self.held is not None and self._body_poses[self.held][0] != PARK:
+            self.objects[self.held].states["isPickedUp"] = False
+            self.held = None
+        for settler in self._settlers.values():
+            if settler is not None:
+                settler.close()
+        self._settlers = {False: None, True: None}
+        self.epoch += 1
         self._collide_cache.clear()
         self._percept_cache.clear()
         self._collide_local.clear()
@@ -625,9 +643,9 @@ class KitchenWorld:
 
     def _update_switches(self) -> None:
         self._state_sig = self._intern("switches", tuple(self.objects[k].states["isToggled"] for k in self._order))
-        self._signature = self._intern("world", (self._geom_sig, self._state_sig))
-        if self._signature not in self._records:
-            self._records[self._signature] = (
+        self.signature = self._intern("world", (self._geom_sig, self._state_sig, self.epoch))
+        if self.signature not in self._records:
+            self._records[self.signature] = (
                 self._geom_sig, self._state_sig, self.held, dict(self._body_poses), dict(self._joints),
                 tuple((o.states["isOpen"], o.states["isPickedUp"], o.states["isToggled"]) for o in self._ordered))
 
@@ -644,7 +662,7 @@ class KitchenWorld:
         Raises:
             KeyError: If this world never had that signature.
         """
-        if signature != self._signature:
+        if signature != self.signature:
             geom, switches, held, bodies, joints, dynamic = self._records[signature]
             for name, body_pose in bodies.items():
                 if self._body_poses[name] != body_pose:
@@ -657,7 +675,7 @@ class KitchenWorld:
                 states["isOpen"], states["isPickedUp"], states["isToggled"] = is_open, picked, toggled
             self.held = held
             self._load_derived(geom)
-            self._geom_sig, self._state_sig, self._signature = geom, switches, signature
+            self._geom_sig, self._state_sig, self.signature = geom, switches, signature
         self.pose = pose
 
     def _intern(self, kind: str, value: tuple[Any, ...]) -> int:
@@ -668,14 +686,6 @@ class KitchenWorld:
         if name in self.objects:
             return self.objects[name].uid
         return next(uid for uid, n in self._uid_to_name.items() if n == name)
-
-    @property
-    def signature(self) -> int:
-        """The world-state signature: an id for the geometry (doors, object poses, held object) and switch states.
-
-        Equal ids mean equal states, within one world.
-        """
-        return self._signature
 
     @property
     def switches(self) -> int:
@@ -810,7 +820,8 @@ class KitchenWorld:
         """Settle a body released where `_body_poses` has it, in the settling client that fits the region.
 
         Kitchens without openable bodies settle in the world's own client, which is then as good as
-        a door-free one; so does a kitchen whose scene files are gone since it loaded.
+        a door-free one; so does a kitchen whose scene files are gone since it loaded, or whose
+        bodies may have been moved through PyBullet (`invalidate_caches`).
         """
         release = self._body_poses[name]
         beside = bool(overlapping(self._door_boxes(), region))
@@ -950,29 +961,24 @@ class KitchenWorld:
             state: The snapshot.
 
         Raises:
-            ValueError: If the snapshot does not fit this kitchen.
+            ValueError: If the snapshot does not fit this kitchen or disagrees with itself
+                (`kitchen_sim.snapshots.parse_snapshot`); the world is then left as it was.
         """
         try:
-            i, j, heading = (int(v) for v in state["pose"])
-            held = state["held"]
-            if held is not None and held not in self.objects:
-                raise ValueError(f"held object {held!r} is not in {self.name}")
-            for name, body in state["bodies"].items():
-                if name not in self._body_poses:
-                    raise ValueError(f"{name!r} is not a movable body of {self.name}")
-                pose = (tuple(body["position"]), tuple(body["orientation"]))
-                # Only bodies that differ are moved: restoring a snapshot is on the env's hot path.
-                if self._body_poses[name] != pose:
-                    self._set_body_pose(name, *pose)
-            for name, angle in state["joints"].items():
-                if self._joints[name] != angle:
-                    self._set_joint(name, angle)
-            for name, props in state["states"].items():
-                self.objects[name].states.update({p: bool(v) for p, v in props.items() if p in DYNAMIC_PROPERTIES})
-        except (KeyError, TypeError, StopIteration) as exc:
-            raise ValueError(f"snapshot does not fit kitchen {self.name}: {exc!r}") from None
-        self.pose = self._pose(i, j, heading % 4)
-        self.held = held
+            snapshot = parse_snapshot(state, self.objects, self._body_poses, self._joints)
+        except ValueError as exc:
+            raise ValueError(f"snapshot does not fit kitchen {self.name}: {exc}") from None
+        # Only bodies that differ are moved: restoring a snapshot is on the env's hot path.
+        for name, body_pose in snapshot.bodies.items():
+            if self._body_poses[name] != body_pose:
+                self._set_body_pose(name, *body_pose)
+        for name, angle in snapshot.joints.items():
+            if self._joints[name] != angle:
+                self._set_joint(name, angle)
+        for name, props in snapshot.states.items():
+            self.objects[name].states.update(props)
+        self.pose = self._pose(*snapshot.pose)
+        self.held = snapshot.held
         self._changed()
 
     def reset(self) -> None:

@@ -56,3 +56,31 @@ def test_config_defaults_are_algorithm_2_and_round_trip_json():
 def test_config_rejects_bad_values_naming_the_field(changes, field):
     with pytest.raises(ValueError, match=field):
         TrainConfig(**changes)
+
+
+def test_an_update_bootstraps_each_transition_with_gamma_to_its_horizon():
+    from agent.learner import DoubleDQN
+    from agent.replay_buffer import Batch
+
+    config = TrainConfig(n_step=3, gamma=0.9, hidden=(16,), seed=0)
+    learner = DoubleDQN(8, 4, config)
+    torch.manual_seed(1)
+    with torch.no_grad():
+        for param in learner.target.parameters():
+            param.add_(0.3 * torch.randn_like(param))  # so the online argmax and the target's max differ
+    obs, next_obs = torch.randn(4, 8), torch.randn(4, 8)
+    actions = torch.tensor([0, 1, 2, 3])
+    rewards = torch.tensor([1.0, -0.5, 0.25, 2.0])
+    horizons = torch.tensor([1.0, 2.0, 3.0, 2.0])
+    terminated = torch.tensor([0.0, 0.0, 0.0, 1.0])
+    with torch.no_grad():
+        q_now = learner.online(obs)
+        best = learner.online(next_obs).argmax(1)
+        bootstrap = learner.target(next_obs).gather(1, best.unsqueeze(1)).squeeze(1)
+    # By hand: r + 0.9 ** h * Q_target(s', argmax Q_online(s')), and the reward alone where the task ended.
+    expected = [rewards[k].item() + (0.0 if terminated[k] else 0.9 ** horizons[k].item() * bootstrap[k].item())
+                for k in range(4)]
+    loss = learner.update(Batch(obs, actions, rewards, next_obs, terminated, torch.zeros(4), horizons))
+    assert loss.item() == pytest.approx(td_loss(q_now, actions, torch.tensor(expected)).item(), rel=1e-6)
+    one_step = [rewards[k].item() + (0.0 if terminated[k] else 0.9 * bootstrap[k].item()) for k in range(4)]
+    assert td_loss(q_now, actions, torch.tensor(one_step)).item() != pytest.approx(loss.item(), rel=1e-3)

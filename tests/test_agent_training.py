@@ -88,6 +88,38 @@ def test_checkpoint_round_trip_keeps_nesting_and_loads_weights_only(tmp_path):
         load_checkpoint(path, kind="policy")
 
 
+def _crafted(path, doc, tensors=None):
+    """A checkpoint file whose metadata document is ``doc``, written as `save_checkpoint` would."""
+    raw = json.dumps(doc).encode()
+    torch.save({**(tensors or {}), "meta.json": torch.frombuffer(bytearray(raw), dtype=torch.uint8)}, path)
+    return path
+
+
+GOOD = {"format": "kitchen_sim.agent.checkpoint", "version": 1, "meta": {"kind": "policy"}}
+
+
+@pytest.mark.parametrize(("doc", "match"), [
+    ([1, 2], "not a mapping"),
+    ({k: v for k, v in GOOD.items() if k != "meta"} | {"state": {"value": 1}}, "meta is None"),
+    (GOOD | {"meta": [1]}, "meta is"),
+    (GOOD | {"state": {"dict": [[1, 2, 3]]}}, "corrupt checkpoint structure"),
+    (GOOD | {"state": {"dict": [[[1], {"value": 1}]]}}, "corrupt checkpoint structure"),
+    (GOOD | {"state": {"tensor": "state/w"}}, "tensor 'state/w' is missing"),
+    (GOOD | {"state": {"weights": 1}}, "unexpected node kind 'weights'"),
+    (GOOD | {"state": "abc"}, "unexpected node abc"),
+    (GOOD, "unexpected node None"),
+])
+def test_crafted_checkpoint_metadata_raises_checkpoint_error(tmp_path, doc, match):
+    path = _crafted(tmp_path / "policy.pt", doc)
+    with pytest.raises(CheckpointError, match=match) as caught:
+        load_checkpoint(path, kind="policy")
+    assert str(caught.value).startswith(str(path))
+    good = _crafted(tmp_path / "good.pt", GOOD | {"state": {"list": [{"tensor": "w"}, {"value": 2}]}},
+                    {"w": torch.ones(2)})
+    state, meta = load_checkpoint(good, kind="policy")
+    assert torch.equal(state[0], torch.ones(2)) and state[1] == 2 and meta == {"kind": "policy"}
+
+
 def test_n_step_transitions_sum_discounted_rewards_and_keep_their_horizon(tmp_path):
     from agent.train import KitchenProgress
     from kitchen_sim.env import KitchenEnv

@@ -163,6 +163,48 @@ def test_reward_cases_follow_figure_1(plans):
     env.close()
 
 
+def _figure_1_goal_term(env: KitchenEnv) -> float:
+    """Figure 1's goal term from the world's percept, worked out here: 0.5 reachable, 0.5 / d seen, else 0."""
+    goal = env.current_subgoal
+    if goal is None:
+        return 0.0
+    ids = set(env.world.object_ids(goal.object_type))
+    percept = env.world.percept()
+    if ids & set(percept.reachable):
+        return 0.5
+    distances = [s.distance for s in percept.visible if s.object_id in ids]
+    return 0.5 / min(distances) if distances else 0.0
+
+
+def test_the_potential_reward_is_figure_1_as_a_potential(plans):
+    # r = task + gamma * phi(s') - phi(s), with phi = 0 once the task is done; gamma is not 1, so a
+    # reward that dropped it would show.
+    env = KitchenEnv("fridge-apple", reward="potential", gamma=0.9)
+    env.reset(seed=0)
+    actions = list(plans("fridge-apple").actions)
+    # A failure at the start, and a detour of turns, among the plan's steps.
+    script = [Actions.PickupObject, Actions.RotateLeft, Actions.RotateRight, *actions[:3], Actions.CloseObject,
+              *actions[3:]]
+    phis = [_figure_1_goal_term(env)]
+    for action in script:
+        _, reward, terminated, _, info = env.step(action)
+        task = -1.0 if info["failed"] else 1.0 if info["subgoal_completed"] else 0.0
+        phis.append(0.0 if terminated else _figure_1_goal_term(env))
+        assert reward == pytest.approx(task + 0.9 * phis[-1] - phis[-2]), (action, info)
+    assert terminated and info["success"]
+    assert 0.5 in phis and any(0 < phi < 0.5 for phi in phis) and phis[0] == 0.0
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"task": [("MoveAhead", "Apple")]}, r"task\[0\]: MoveAhead is not an interaction action"),
+    ({"task": [("PickupObject", "Apple"), ("RotateLeft", "Fridge")]}, r"task\[1\]: RotateLeft"),
+    ({"reach_distance": 0.9}, "reach_distance must be at least 1.0 m"),
+])
+def test_configs_that_break_the_task_or_figure_1_are_refused(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        KitchenEnv("grab-apple", obs_mode="goal", **kwargs)
+
+
 def test_subgoal_advance_in_fridge_apple(plans):
     env = KitchenEnv("fridge-apple")
     env.reset(seed=0)

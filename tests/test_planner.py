@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 import subprocess
 import sys
 
@@ -12,7 +13,7 @@ import pytest
 from kitchen_sim.actions import ACTIONS
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.kitchens import KITCHEN_NAMES
-from kitchen_sim.planner import plan
+from kitchen_sim.planner import PlanningError, plan, shortest_path
 
 DISTANCE = {"grab-apple": (1, 4), "coffee-on": (1, 4), "fridge-apple": (6, 14), "lights-off": (12, 100),
             "open-fridge": (12, 100)}
@@ -80,3 +81,54 @@ def test_plan_cli_rejects_an_unknown_kitchen():
     lines = out.stderr.strip().splitlines()
     assert len([line for line in lines if "error" in line]) == 1 and "no-such-kitchen" in lines[-1]
     assert out.stdout == ""
+
+
+@pytest.mark.parametrize("command", [["plan", "{spec}"], ["train", "--kitchens", "{spec}", "--episodes", "1",
+                                                          "--out", "{run}", "--no-progress"]])
+def test_a_task_that_cannot_be_done_exits_2_with_one_line_and_writes_no_run(tmp_path, command):
+    from tests.test_validate import pen_kitchen
+
+    spec = pen_kitchen(apple_in_pen=False).save(tmp_path / "pen.toml")
+    run = tmp_path / "run"
+    args = [part.format(spec=spec, run=run) for part in command]
+    out = subprocess.run([sys.executable, "-m", "kitchen_sim", *args], capture_output=True, text=True)
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    lines = [line for line in out.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "pen: the task cannot be completed from the start pose" in lines[0]
+    assert not run.exists()
+
+
+# A graph on which closing a state when it is first reached loses the optimum: the bound (which
+# is admissible, and even consistent) draws the search down the A-branch, whose last state reaches
+# C one action later than the B-branch does, and ties let that happen first.
+# The shortest path is S B1 B2 C G (4 actions); through A it is 5.
+_EDGES = {"S": ["A1", "B1"], "A1": ["A2"], "A2": ["A3"], "A3": ["C"], "B1": ["B2"], "B2": ["C"], "C": ["G"]}
+_BOUND = {"S": 1, "A1": 0, "A2": 0, "A3": 0, "B1": 3, "B2": 2, "C": 1}
+
+
+def _graph_successors(state):
+    for nxt in _EDGES.get(state, []):
+        yield f"{state}->{nxt}", nxt, nxt == "G"
+
+
+def _exhaustive_shortest(start: str) -> int:
+    """The shortest path to G by trying every path (the graph is acyclic)."""
+    if start == "G":
+        return 0
+    return min((1 + _exhaustive_shortest(n) for n in _EDGES.get(start, [])), default=math.inf)
+
+
+def test_shortest_path_reopens_a_state_reached_again_by_a_shorter_path():
+    actions, states, _ = shortest_path("S", _graph_successors, _BOUND.__getitem__, 100)
+    assert len(actions) == _exhaustive_shortest("S") == 4
+    assert states == ["S", "B1", "B2", "C", "G"]
+    assert all(a == f"{s}->{n}" for a, s, n in zip(actions, states, states[1:], strict=False))
+
+
+def test_shortest_path_with_a_zero_bound_is_breadth_first():
+    actions, states, expanded = shortest_path("S", _graph_successors, lambda s: 0, 100)
+    assert len(actions) == 4 and states[-1] == "G"
+    with pytest.raises(PlanningError, match="within 2 states"):
+        shortest_path("S", _graph_successors, lambda s: 0, 2)
+    with pytest.raises(PlanningError, match="cannot be completed"):
+        shortest_path("A3", lambda s: iter(()), lambda s: 0, 100)

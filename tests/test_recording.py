@@ -7,6 +7,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -246,24 +247,26 @@ def test_policy_replay_reruns_the_source_and_compares_its_actions() -> None:
     assert replay(planned, policy=True)["identical"] is True
 
 
-_GOLDEN_TEXT = (GOLDEN / "grab-apple.json").read_text() if (GOLDEN / "grab-apple.json").is_file() else "{}"
+_GOLDEN_TEXT = (GOLDEN / "grab-apple.json").read_text()
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(cut=st.integers(min_value=0, max_value=len(_GOLDEN_TEXT)), flip=st.integers(min_value=0, max_value=255),
        at=st.integers(min_value=0, max_value=max(0, len(_GOLDEN_TEXT) - 1)))
 def test_damaged_bytes_never_escape_as_anything_but_episode_error(cut: int, flip: int, at: int) -> None:
+    # Through the file, so bytes that are not UTF-8 (half of the flips) are checked too.
     damaged = bytearray(_GOLDEN_TEXT[:cut].encode())
     if damaged:
         damaged[min(at, len(damaged) - 1)] = flip
-    try:
-        text = damaged.decode("utf-8")
-    except UnicodeDecodeError:
-        return
-    try:
-        parse_episode(text, "damaged.json")
-    except EpisodeError as exc:
-        assert str(exc).startswith("damaged.json: ") and "\n" not in str(exc)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "damaged.json"
+        path.write_bytes(bytes(damaged))
+        try:
+            episode = load_episode(path)
+        except EpisodeError as exc:
+            assert str(exc).startswith(f"{path}: ") and "\n" not in str(exc)
+        else:
+            assert isinstance(episode, dict) and isinstance(episode["steps"], list)
 
 
 _SCALAR = st.none() | st.booleans() | st.integers() | st.floats(allow_nan=False) | st.text(max_size=5)

@@ -197,8 +197,7 @@ def test_drop_fails_without_free_space(world_factory):
     world.pose = Pose(world.start_pose.i, world.start_pose.j, 0)
     world.held = None
     assert world.drop().reason == "nothing held"
-    world.set_state({**world.get_state(), "held": "bowl"})
-    world.pose = Pose(1, 10, 2)  # facing the west wall, 0.25 m away
+    world.set_state(_holding(world.get_state(), "bowl", Pose(1, 10, 2)))  # facing the west wall, 0.25 m away
     outcome = world.drop()
     assert not outcome.ok and outcome.reason == "no free space in front"
     assert world.held == "bowl"

@@ -88,7 +88,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValueError as exc:
         print(f"kitchen-sim: error: {exc}", file=sys.stderr)
         return 2
-    except FileExistsError as exc:
+    except OSError as exc:
+        # A path that cannot be read or written (missing, a directory, no permission, disk full).
         print(f"kitchen-sim: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
