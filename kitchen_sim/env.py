@@ -11,7 +11,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from kitchen_sim.actions import ACTIONS, INTERACTION_ACTIONS, Actions, to_action
+from kitchen_sim.actions import ACTIONS, CAPABILITY, INTERACTION_ACTIONS, Actions, to_action
 from kitchen_sim.encoding import encode, obs_size
 from kitchen_sim.visibility import HEADING_VECTORS, Percept
 from kitchen_sim.world import KitchenWorld, Outcome, Pose
@@ -68,8 +68,6 @@ _SIGNATURE, _SUBGOAL = 3, 4
 """Where a state key (`KitchenEnv._state_key`) holds the world signature and the sub-goal."""
 _NAMES = tuple(a.name for a in ACTIONS)
 """Action names by index: an Enum's ``name`` is a Python-level property."""
-_CAPABILITY = {Actions.PickupObject: "pickupable", Actions.OpenObject: "openable", Actions.CloseObject: "openable",
-               Actions.ToggleObjectOn: "toggleable", Actions.ToggleObjectOff: "toggleable"}
 _VERB = {Actions.PickupObject: "pick up", Actions.OpenObject: "open", Actions.CloseObject: "close",
          Actions.ToggleObjectOn: "toggle on", Actions.ToggleObjectOff: "toggle off"}
 
@@ -195,8 +193,13 @@ class KitchenEnv(gymnasium.Env):
             if goal.action not in INTERACTION_ACTIONS:
                 raise ValueError(f"task[{k}]: {goal.action.name} is not an interaction action "
                                  f"(expected one of {[a.name for a in INTERACTION_ACTIONS]})")
-            if not self.world.object_ids(goal.object_type):
+            ids = self.world.object_ids(goal.object_type)
+            if not ids:
                 raise ValueError(f"{self.world.name}: the task needs a {goal.object_type}, and the kitchen has none")
+            capability = CAPABILITY[goal.action]
+            if not any(getattr(self.world.objects[i], capability) for i in ids):
+                raise ValueError(f"task[{k}]: {goal} needs a {capability} {goal.object_type}, and no "
+                                 f"{goal.object_type} in {self.world.name} is {capability}")
         self.action_space = spaces.Discrete(len(ACTIONS))
         # One bound for every kitchen, so vector envs and multi-task learners can mix kitchens.
         low = np.zeros(size, dtype=np.float32)
@@ -472,7 +475,7 @@ class KitchenEnv(gymnasium.Env):
 
     def _choose_target(self, a: Actions, percept: Percept) -> str | None:
         world = self.world
-        capability = _CAPABILITY[a]
+        capability = CAPABILITY[a]
         reachable = set(percept.reachable)
         fits = [s for s in percept.visible
                 if s.object_id in reachable and s.object_id != world.held

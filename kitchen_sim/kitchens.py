@@ -7,7 +7,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from kitchen_sim.errors import UnknownKitchenError
+from kitchen_sim.errors import SpecError, UnknownKitchenError
 from kitchen_sim.paths import assets_dir
 
 
@@ -82,7 +82,7 @@ def resolve_scene(kitchen: str | os.PathLike[str]) -> Path:
 
     Raises:
         UnknownKitchenError: If the name is not bundled and no such file exists.
-        SpecError: If a spec file is malformed.
+        SpecError: If a spec file is malformed, or fails a check that needs no physics.
     """
     text = str(kitchen)
     if text in BUNDLED:
@@ -93,8 +93,15 @@ def resolve_scene(kitchen: str | os.PathLike[str]) -> Path:
             raise UnknownKitchenError(f"{text}: no such spec file")
         from kitchen_sim.compiler import compile_files, write_atomically
         from kitchen_sim.spec import load_spec
+        from kitchen_sim.validate import static_problems
 
         spec = load_spec(path)
+        # The checks that need no physics, so a spec that `kitchen-sim scene validate` would refuse
+        # fails here, naming the spec's field, not later inside its compiled files or the planner.
+        errors = [p for p in static_problems(spec) if p.severity == "error"]
+        if errors:
+            raise SpecError(f"{errors[0].message} (`kitchen-sim scene validate {text}` lists every problem)",
+                            path=text, field=errors[0].field)
         data = path.read_bytes()
         files = compile_files(spec, data)
         digest = hashlib.sha256(b"".join(k.encode() + v for k, v in files.items())).hexdigest()[:20]

@@ -25,7 +25,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from kitchen_sim.actions import Actions
+from kitchen_sim.actions import CAPABILITY as ACTION_CAPABILITY
 from kitchen_sim.bullet import pybullet
 from kitchen_sim.catalogue import CATALOGUE, surface_height
 from kitchen_sim.compiler import OPEN_ANGLE, compile_files, footprint, grid_point, wall_mount, write_atomically
@@ -44,14 +44,7 @@ DOOR_CLEARANCE = 0.065
 """Metres a closed door reaches in front of its piece: hinge offset plus door thickness."""
 
 #: The capability each interaction action needs of its object, as named on `TypeInfo`.
-CAPABILITY: dict[str, str] = {
-    Actions.PickupObject.name: "pickupable",
-    Actions.DropHandObject.name: "pickupable",
-    Actions.OpenObject.name: "openable",
-    Actions.CloseObject.name: "openable",
-    Actions.ToggleObjectOn.name: "toggleable",
-    Actions.ToggleObjectOff.name: "toggleable",
-}
+CAPABILITY: dict[str, str] = {a.name: capability for a, capability in ACTION_CAPABILITY.items()}
 _CAN = {"pickupable": "picked up and dropped", "openable": "opened and closed", "toggleable": "toggled on and off"}
 _FACING_VECTOR = {"north": (0.0, 1.0), "east": (1.0, 0.0), "south": (0.0, -1.0), "west": (-1.0, 0.0)}
 
@@ -190,19 +183,8 @@ def validate_spec(spec: SceneSpec, spec_bytes: bytes = b"", *, plan: bool = True
         The report.
     """
     name = spec.source or "<data>"
-    problems: list[Problem] = []
-    problems += _check_outline(spec)
-    problems += _check_task(spec)
-    if any(p.field == "room.outline" for p in problems):
-        # Without a sound outline, "inside a wall" has no meaning, so no geometry is checked.
-        return Report(name, tuple(problems))
-    refs = _check_references(spec)
-    problems += refs
-    boxes = _furniture_boxes(spec) if not refs else {}
-    problems += _check_furniture(spec, boxes)
-    problems += _check_objects_in_room(spec)
-    problems += _check_start(spec)
-    if refs:
+    problems, sound = _static_checks(spec)
+    if not sound:
         return Report(name, tuple(problems))
     optimal = None
     with tempfile.TemporaryDirectory(prefix="kitchen-sim-validate-") as tmp:
@@ -219,6 +201,37 @@ def validate_spec(spec: SceneSpec, spec_bytes: bytes = b"", *, plan: bool = True
             optimal, planning = _run_planner(scene, max_states)
             problems += planning
     return Report(name, tuple(problems), optimal)
+
+
+def static_problems(spec: SceneSpec) -> list[Problem]:
+    """The checks that need no physics: the outline, the task, references, furniture, objects, the start.
+
+    Cheap enough to run whenever a spec is loaded (`kitchen_sim.kitchens.resolve_scene` does).
+
+    Args:
+        spec: The parsed spec.
+
+    Returns:
+        The problems found, errors and warnings.
+    """
+    return _static_checks(spec)[0]
+
+
+def _static_checks(spec: SceneSpec) -> tuple[list[Problem], bool]:
+    """`static_problems`, and whether the spec is sound enough (outline, references) to compile and simulate."""
+    problems: list[Problem] = []
+    problems += _check_outline(spec)
+    problems += _check_task(spec)
+    if any(p.field == "room.outline" for p in problems):
+        # Without a sound outline, "inside a wall" has no meaning, so no geometry is checked.
+        return problems, False
+    refs = _check_references(spec)
+    problems += refs
+    boxes = _furniture_boxes(spec) if not refs else {}
+    problems += _check_furniture(spec, boxes)
+    problems += _check_objects_in_room(spec)
+    problems += _check_start(spec)
+    return problems, not refs
 
 
 def _spec_error_problems(exc: SpecError) -> tuple[Problem, ...]:

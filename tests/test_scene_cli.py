@@ -150,3 +150,30 @@ def test_bundled_kitchens_rebuild_byte_identically(name: str) -> None:
     assert sorted(files) == sorted(committed)
     changed = [rel for rel in files if files[rel] != committed[rel]]
     assert not changed, f"rebuild with: kitchen-sim scene build {path} --out assets/kitchens/{name} --overwrite"
+
+
+@pytest.mark.parametrize(("edit", "field"), [
+    (lambda data: data["task"][0].update(action="ToggleObjectOn"), "task[0].action: ToggleObjectOn needs a toggleable"),
+    (lambda data: data["robot"].update(start=[2.6, 1.5]), "robot.start: [2.6, 1.5] is off the 0.25 m grid"),
+])
+@pytest.mark.parametrize("command", [["plan"], ["record", "--planner", "--out", "{tmp}/ep.json", "--kitchen"],
+                                     ["train", "--episodes", "1", "--out", "{tmp}/run", "--kitchens"]])
+def test_commands_refuse_a_spec_that_fails_the_static_checks_naming_the_spec(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], edit, field, command) -> None:
+    # Before, the planner searched 400,000 states for a task no object can do, and an off-grid start
+    # was reported against the compiled manifest in the cache.
+    spec = new_spec(tmp_path, capsys)
+    data = tomllib.loads(spec.read_text())
+    edit(data)
+    spec.write_text(to_toml(data))
+    assert main([part.format(tmp=tmp_path) for part in command] + [str(spec)]) == 2
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert len(errors) == 1 and errors[0].startswith(f"kitchen-sim: error: {spec}: {field}"), errors
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["my.toml"]  # no cache entry, episode or run
+
+
+def test_a_task_override_no_object_can_do_is_refused():
+    from kitchen_sim.env import KitchenEnv
+
+    with pytest.raises(ValueError, match=r"task\[0\]: ToggleObjectOn\(Apple\) needs a toggleable Apple"):
+        KitchenEnv("grab-apple", task=[("ToggleObjectOn", "Apple")])
