@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
+from kitchen_sim.cli import seed
 from kitchen_sim.kitchens import KITCHEN_NAMES, is_spec_path, resolve_scene
 
 
@@ -27,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--protocol", choices=PROTOCOLS, default=None, help="per-kitchen (default) or multitask")
     p.add_argument("--episodes", type=int, default=None,
                    help=f"most episodes per kitchen, N (default {defaults.episodes})")
-    p.add_argument("--seed", type=int, default=None, help="run seed (default 0)")
+    p.add_argument("--seed", type=seed, default=None, help="run seed (default 0)")
     p.add_argument("--obs-mode", choices=OBS_MODES, default=None,
                    help="observation vector (default goal; --paper: paper; multitask always uses goal)")
     p.add_argument("--train-start", choices=START_MODES, default=None,

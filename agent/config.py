@@ -137,6 +137,11 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         """Check every field, naming the one at fault."""
+        for f in dataclasses.fields(self):
+            _check_type(f.name, getattr(self, f.name), f.default if f.default is not dataclasses.MISSING
+                        else f.default_factory())  # type: ignore[misc]
+        if self.seed < 0:
+            raise ValueError(f"seed: must not be negative, got {self.seed}")
         if self.protocol not in PROTOCOLS:
             raise ValueError(f"protocol: {self.protocol!r} is not one of {', '.join(PROTOCOLS)}")
         if self.obs_mode not in OBS_MODES:
@@ -193,7 +198,7 @@ class TrainConfig:
             raise ValueError(f"config: unknown field(s) {', '.join(unknown)}")
         values = dict(doc)
         for key in ("kitchens", "hidden"):
-            if key in values:
+            if isinstance(values.get(key), list):
                 values[key] = tuple(values[key])
         return cls(**values)
 
@@ -256,3 +261,21 @@ def epsilon(config: TrainConfig, t: int) -> float:
         eps = end + (start - end) exp(-t / decay).
     """
     return config.eps_end + (config.eps_start - config.eps_end) * math.exp(-t / config.eps_decay)
+
+
+def _check_type(name: str, value: Any, default: Any) -> None:
+    """Refuse a field whose value is not of its default's type (an int where a float is expected is fine)."""
+    if isinstance(default, bool):
+        ok = isinstance(value, bool)
+    elif isinstance(default, int):
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    elif isinstance(default, float):
+        ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+    elif isinstance(default, tuple):
+        kind = type(default[0])
+        ok = isinstance(value, tuple) and all(isinstance(v, kind) and not isinstance(v, bool) for v in value)
+    else:
+        ok = isinstance(value, type(default))
+    if not ok:
+        expected = f"a list of {type(default[0]).__name__}" if isinstance(default, tuple) else type(default).__name__
+        raise ValueError(f"{name}: expected {expected}, got {value!r}")

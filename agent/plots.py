@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from agent.rundir import EVAL, METRICS, PLOTS
+from kitchen_sim.files import write_bytes_atomically
 
 FIGURES = ("fig2_rewards.png", "fig3_goals.png", "fig4_actions.png", "fig5_test.png")
 
@@ -66,7 +69,7 @@ def write_plots(run_dir: str | os.PathLike[str]) -> list[Path]:
             ax.legend(fontsize=7)
         fig.suptitle(title)
         fig.tight_layout()
-        fig.savefig(out / filename, dpi=90)
+        _save(fig, out / filename)
         plt.close(fig)
         written.append(out / filename)
     if (run_dir / EVAL).is_file():
@@ -80,7 +83,14 @@ def write_plots(run_dir: str | os.PathLike[str]) -> list[Path]:
         ax.set_title("greedy test episode against the optimal plan")
         ax.legend(fontsize=7)
         fig.tight_layout()
-        fig.savefig(out / FIGURES[3], dpi=90)
+        _save(fig, out / FIGURES[3])
         plt.close(fig)
         written.append(out / FIGURES[3])
     return written
+
+
+def _save(fig: Any, path: Path) -> None:
+    """Write a figure as PNG atomically, so an interrupted run keeps the plot it had."""
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format="png", dpi=90)
+    write_bytes_atomically(path, buffer.getvalue())

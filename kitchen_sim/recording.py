@@ -657,8 +657,8 @@ def source_policy(episode: dict[str, Any], env: KitchenEnv, *, force: bool = Fal
     """
     source = episode["source"]
     if source["kind"] == "random":
-        if not _is_int(source.get("seed")):
-            raise EpisodeError(f"{where}: source.seed: expected an integer for a random policy")
+        if not _is_int(source.get("seed")) or source["seed"] < 0:
+            raise EpisodeError(f"{where}: source.seed: expected a non-negative integer for a random policy")
         return random_policy(source["seed"])
     if source["kind"] == "planner":
         from kitchen_sim.planner import plan

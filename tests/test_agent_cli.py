@@ -4,6 +4,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from agent.plots import FIGURES
 
 
@@ -58,6 +60,21 @@ def test_bad_arguments_exit_2(capsys):
     assert "drop --seed" in capsys.readouterr().err
     assert main(["evaluate", "/nonexistent/run"]) == 2
     assert "not a training run" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["train", "--kitchens", "grab-apple", "--episodes", "1", "--out", "{tmp}/run"],
+                                  ["record", "--random", "--kitchen", "grab-apple", "--out", "{tmp}/ep.json"],
+                                  ["bench", "--steps", "10"]])
+@pytest.mark.parametrize("value", ["-1", "x"])
+def test_a_bad_seed_is_refused_before_anything_is_written(tmp_path, capsys, argv, value):
+    from kitchen_sim.cli import main
+
+    with pytest.raises(SystemExit) as exited:
+        main([part.format(tmp=tmp_path) for part in argv] + ["--seed", value])
+    assert exited.value.code == 2
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert len(errors) == 1 and "--seed: expected a non-negative integer" in errors[0], errors
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_learner_commands_do_not_import_torch_at_startup():

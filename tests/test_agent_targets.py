@@ -52,10 +52,20 @@ def test_config_defaults_are_algorithm_2_and_round_trip_json():
 
 
 @pytest.mark.parametrize("changes, field", [({"protocol": "multitask"}, "obs_mode"), ({"episodes": 0}, "episodes"),
-                                            ({"protocol": "x"}, "protocol"), ({"kitchens": ()}, "kitchens")])
+                                            ({"protocol": "x"}, "protocol"), ({"kitchens": ()}, "kitchens"),
+                                            ({"seed": -1}, "seed: must not be negative"),
+                                            ({"seed": 1.5}, "seed: expected int"),
+                                            ({"hidden": 5}, "hidden: expected a list of int"),
+                                            ({"episodes": "x"}, "episodes: expected int"),
+                                            ({"until_optimal": 1}, "until_optimal: expected bool"),
+                                            ({"lr": float("inf")}, "lr: expected float")])
 def test_config_rejects_bad_values_naming_the_field(changes, field):
     with pytest.raises(ValueError, match=field):
         TrainConfig(**changes)
+    # config.json holds lists where the config holds tuples; a string is not a list of kitchens.
+    with pytest.raises(ValueError, match="kitchens: expected a list of str, got 'grab-apple'"):
+        TrainConfig.from_json({"kitchens": "grab-apple"})
+    assert TrainConfig.from_json({"kitchens": ["grab-apple"], "hidden": [8]}).hidden == (8,)
 
 
 def test_an_update_bootstraps_each_transition_with_gamma_to_its_horizon():

@@ -1,6 +1,8 @@
 from __future__ import annotations
 
+import contextlib
 import json
+import os
 from dataclasses import replace
 
 import pytest
@@ -251,3 +253,24 @@ def test_config_digest_ignores_fields_at_their_defaults_and_sees_every_change():
     assert TrainConfig.from_json(doc).digest() == config.digest()
     assert replace(config, restarts=1).digest() != config.digest()
     assert replace(config, seed=6).digest() != config.digest()
+
+
+def test_a_plot_interrupted_while_drawn_keeps_the_one_it_had(tmp_path, monkeypatch):
+    from matplotlib.figure import Figure
+
+    from agent.plots import FIGURES, write_plots
+
+    train(TINY, tmp_path / "run")
+    plot = tmp_path / "run" / "plots" / FIGURES[0]
+    before = plot.read_bytes()
+
+    def interrupted(self, target, **kwargs):
+        with open(target, "wb") if isinstance(target, str | os.PathLike) else contextlib.nullcontext(target) as out:
+            out.write(b"half a png")
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Figure, "savefig", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_plots(tmp_path / "run")
+    assert plot.read_bytes() == before
+    assert sorted(p.name for p in plot.parent.iterdir()) == sorted(FIGURES)

@@ -28,6 +28,27 @@ class UsageError(KitchenSimError):
     """A bad command-line argument."""
 
 
+def seed(text: str) -> int:
+    """Parse a ``--seed`` value: a non-negative integer, as numpy's generators need.
+
+    Args:
+        text: The argument.
+
+    Returns:
+        The seed.
+
+    Raises:
+        argparse.ArgumentTypeError: If it is not a non-negative integer.
+    """
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
+    return value
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> NoReturn:
         """Print a one-line error naming the argument at fault, and exit with code 2."""

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from kitchen_sim.cli import UsageError, emit
+from kitchen_sim.cli import UsageError, emit, seed
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--video", help="also write the robot-camera video (.gif, or .mp4 with the 'video' extra)")
     p.add_argument("--map", help="also write a top-down map (.png) with the path taken and the optimal path")
     p.add_argument("--no-top-down", action="store_true", help="video frames without the top-down view beside")
-    p.add_argument("--seed", type=int, default=0, help="env seed, and the random policy's seed (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="env seed, and the random policy's seed (default 0)")
     p.add_argument("--start", choices=("fixed", "random"), default="fixed", help="start pose (default fixed)")
     p.add_argument("--max-steps", type=int, help="truncate after this many actions (default: the run's, or 100)")
     p.add_argument("--obs-mode", choices=("paper", "goal"), help="observation mode (a run's own by default)")

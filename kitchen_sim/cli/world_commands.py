@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from kitchen_sim.cli import emit
+from kitchen_sim.cli import emit, seed
 from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES, display_name
 
 
@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=plan_command)
     p = sub.add_parser("bench", help="measure env throughput (random policy, all bundled kitchens)")
     p.add_argument("--steps", type=int, default=30_000, help="env steps per kitchen and mode")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed, default=0)
     p.add_argument("--learner-steps", type=int, default=3000,
                    help="env steps of Double-DQN training to time on grab-apple (0 skips the learner)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
