@@ -101,6 +101,8 @@ def load_checkpoint(path: str | os.PathLike[str], *, kind: str | None = None) ->
         doc = json.loads(tensors[_META_KEY].numpy().tobytes().decode())
     except (ValueError, TypeError, AttributeError, UnicodeDecodeError) as exc:
         raise CheckpointError(f"{path}: corrupt checkpoint metadata ({exc})") from exc
+    except RecursionError:
+        raise CheckpointError(f"{path}: corrupt checkpoint metadata (nested too deeply)") from None
     if not isinstance(doc, dict):
         raise CheckpointError(f"{path}: corrupt checkpoint metadata (a {type(doc).__name__}, not a mapping)")
     if doc.get("format") != FORMAT or doc.get("version") != VERSION:

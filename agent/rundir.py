@@ -69,3 +69,5 @@ def read_config(run_dir: str | os.PathLike[str]) -> TrainConfig:
         return TrainConfig.from_json(json.loads(path.read_text()))
     except (ValueError, TypeError) as exc:
         raise CheckpointError(f"{path}: {exc}") from exc
+    except RecursionError:
+        raise CheckpointError(f"{path}: not a run config (nested too deeply)") from None

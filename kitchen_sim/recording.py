@@ -513,6 +513,8 @@ def parse_episode(text: str, where: str = "episode") -> dict[str, Any]:
         if exc.pos >= len(text.rstrip()) or not text.rstrip().endswith("}"):
             raise EpisodeError(f"{where}: truncated: the JSON ends before the episode is complete") from None
         raise EpisodeError(f"{where}: corrupt JSON at line {exc.lineno} column {exc.colno}: {exc.msg}") from None
+    except RecursionError:
+        raise EpisodeError(f"{where}: corrupt: nested too deeply to be an episode") from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise EpisodeError(f"{where}: not a kitchen_sim episode file (no \"format\": \"{FORMAT}\")")
     version = doc.get("version")

@@ -449,4 +449,6 @@ def load_spec(path: str | Path) -> SceneSpec:
             data = tomllib.loads(text.decode("utf-8"))
     except (tomllib.TOMLDecodeError, json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise SpecError(f"not valid {'JSON' if path.suffix == '.json' else 'TOML'}: {exc}", path=str(path)) from None
+    except RecursionError:
+        raise SpecError("not a scene spec: nested too deeply", path=str(path)) from None
     return spec_from_dict(data, source=str(path))

@@ -16,23 +16,22 @@ the rays that a moved object can change.
 from __future__ import annotations
 
 import itertools
-import json
 import math
 import operator
 import os
 from collections import Counter, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from kitchen_sim.bodies import DOOR_LINK, RAY_MASK, ROBOT_HOVER, load_scene
 from kitchen_sim.bullet import connect, pybullet
-from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION, OPEN_ANGLE, grid_point
+from kitchen_sim.compiler import MANIFEST, OPEN_ANGLE, grid_point
 from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
+from kitchen_sim.manifest import read_manifest
 from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
 from kitchen_sim.settling import PARK, BodyPose, SettlingClient, settle
 from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast_rays, sight_lines
@@ -151,7 +150,7 @@ class KitchenWorld:
         if visibility_distance <= 0 or reach_distance <= 0:
             raise ValueError("visibility_distance and reach_distance must be positive")
         self.scene_dir = resolve_scene(kitchen)
-        self.manifest = _read_manifest(self.scene_dir)
+        self.manifest = read_manifest(self.scene_dir)
         self.name: str = self.manifest["name"]
         self.camera = Camera(fov, visibility_distance)
         self.reach_distance = reach_distance
@@ -995,20 +994,3 @@ class KitchenWorld:
             Sorted ids.
         """
         return self._by_type.get(object_type, ())
-
-
-def _read_manifest(scene_dir: Path) -> dict[str, Any]:
-    path = scene_dir / MANIFEST
-    try:
-        data = json.loads(path.read_text())
-    except OSError:
-        raise SceneError(f"{path}: scene manifest not found") from None
-    except json.JSONDecodeError as exc:
-        raise SceneError(f"{path}: not valid JSON ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != MANIFEST_VERSION:
-        found = data.get("format") if isinstance(data, dict) else data
-        raise SceneError(f"{path}: unsupported manifest format {found!r}")
-    for key in ("name", "robot", "task", "bodies", "outline"):
-        if key not in data:
-            raise SceneError(f"{path}: missing field {key!r}")
-    return data

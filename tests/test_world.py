@@ -382,7 +382,7 @@ def test_malformed_body_entries_name_the_field(tmp_path):
     def pickupable_fridge(bodies):
         next(b for b in bodies if b["id"] == "fridge")["pickupable"] = True
 
-    with pytest.raises(SceneError, match=r"bodies\[0\]: malformed body entry \('kind'\)"):
+    with pytest.raises(SceneError, match=r"scene.json: bodies\[0\]\.kind: missing"):
         KitchenWorld(_edited_scene(tmp_path / "a", "fridge-apple", no_kind))
     with pytest.raises(SceneError, match=r"bodies\[\d+\]\.type: an openable body needs an object type"):
         KitchenWorld(_edited_scene(tmp_path / "b", "fridge-apple", typeless_fridge))
@@ -394,6 +394,28 @@ def test_malformed_body_entries_name_the_field(tmp_path):
 
     with pytest.raises(SceneError, match=r"bodies\[\d+\]\.id: duplicate id 'apple'"):
         KitchenWorld(_edited_scene(tmp_path / "d", "fridge-apple", twin_apple))
+
+
+@pytest.mark.parametrize(("field", "value", "message"), [
+    ("robot", "x", r"robot: expected"),
+    ("bodies", None, r"bodies: expected a list, got None"),
+    ("outline", [], r"outline: expected at least three \[x, y\] points"),
+    ("task", [{"action": "Jump", "object": "Apple"}], r"task\[0\]\.action: unknown action 'Jump'"),
+    ("name", 3, r"name: expected a non-empty string"),
+])
+def test_a_damaged_manifest_names_the_file_and_field(tmp_path, capsys, field, value, message):
+    from kitchen_sim.cli import main
+
+    scene = tmp_path / "scene"
+    shutil.copytree(resolve_scene("grab-apple"), scene)
+    manifest = json.loads((scene / "scene.json").read_text())
+    manifest[field] = value
+    (scene / "scene.json").write_text(json.dumps(manifest))
+    with pytest.raises(SceneError, match=f"{scene / 'scene.json'}: {message}"):
+        KitchenWorld(str(scene))
+    assert main(["plan", str(scene)]) == 2
+    errors = capsys.readouterr().err.strip().splitlines()
+    assert len(errors) == 1 and "scene.json: " in errors[0]
 
 
 def test_drops_still_settle_when_the_scene_files_are_gone(tmp_path):
