@@ -12,7 +12,7 @@ from pathlib import Path
 
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
 from kitchen_sim.cli import seed
-from kitchen_sim.kitchens import KITCHEN_NAMES, is_spec_path, resolve_scene
+from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -69,7 +69,8 @@ def parse_kitchens(value: str | None) -> tuple[str, ...]:
         value: ``all``, or comma-separated bundled names and spec paths; None means all.
 
     Returns:
-        Bundled names as given, spec paths made absolute (so a resumed run finds them from anywhere).
+        Bundled names as given, spec paths and scene directories made absolute (so a resumed run, or
+        ``evaluate`` from another directory, finds them).
 
     Raises:
         UnknownKitchenError: For a name that is neither bundled nor an existing spec file.
@@ -81,7 +82,7 @@ def parse_kitchens(value: str | None) -> tuple[str, ...]:
         if not item:
             raise ValueError(f"--kitchens: empty entry in {value!r}")
         resolve_scene(item)
-        kitchens.append(str(Path(item).resolve()) if is_spec_path(item) else item)
+        kitchens.append(item if item in KITCHEN_NAMES else str(Path(item).resolve()))
     return tuple(kitchens)
 
 

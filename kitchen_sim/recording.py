@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from kitchen_sim.actions import ACTIONS, Actions, to_action
-from kitchen_sim.errors import EpisodeError, KitchenSimError, UnknownKitchenError
+from kitchen_sim.errors import CheckpointError, EpisodeError, KitchenSimError, UnknownKitchenError
 from kitchen_sim.files import write_text_atomically
 from kitchen_sim.kitchens import BUNDLED, display_name, is_spec_path, resolve_scene
 
@@ -170,11 +170,19 @@ def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
     except ModuleNotFoundError as exc:
         raise KitchenSimError(f"{run_dir}: recording a trained policy needs the learner package 'agent' "
                               f"({exc.name} is missing)") from None
-    name = display_name(kitchen)
-    act = load_policy(run_dir, name)
     config = read_config(run_dir)
     scenes = dict(zip(kitchen_names(config), config.kitchens, strict=True))
-    return RunPolicy(act, policy_path(run_dir, config, name), str(scenes.get(name, kitchen)),
+    name = str(kitchen)
+    if name not in scenes:
+        # A path must be the very spec or scene the run trained on, not another of the same file name.
+        where = Path(name).resolve()
+        name = next((short for short, scene in scenes.items()
+                     if scene not in BUNDLED and Path(scene).resolve() == where), "")
+        if not name:
+            raise CheckpointError(f"{run_dir}: {kitchen} is not a kitchen of this run (it trained on "
+                                  f"{', '.join(config.kitchens)})")
+    act = load_policy(run_dir, name)
+    return RunPolicy(act, policy_path(run_dir, config, name), str(scenes[name]),
                      {"obs_mode": config.obs_mode}, int(config.max_steps))
 
 

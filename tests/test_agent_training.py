@@ -274,3 +274,26 @@ def test_a_plot_interrupted_while_drawn_keeps_the_one_it_had(tmp_path, monkeypat
         write_plots(tmp_path / "run")
     assert plot.read_bytes() == before
     assert sorted(p.name for p in plot.parent.iterdir()) == sorted(FIGURES)
+
+
+def test_a_run_policy_is_found_by_its_kitchen_not_by_a_file_of_the_same_name(tmp_path):
+    from kitchen_sim.recording import load_run_policy
+
+    train(TINY, tmp_path / "run")
+    assert load_run_policy(tmp_path / "run", "grab-apple").scene == "grab-apple"
+    impostor = tmp_path / "elsewhere" / "grab-apple.toml"
+    impostor.parent.mkdir()
+    impostor.write_text("not read")
+    with pytest.raises(CheckpointError, match=r"grab-apple\.toml is not a kitchen of this run \(it trained on "):
+        load_run_policy(tmp_path / "run", str(impostor))
+
+
+def test_kitchens_given_as_scene_directories_are_kept_absolute(tmp_path, monkeypatch):
+    import shutil
+
+    from agent.cli import parse_kitchens
+    from kitchen_sim.kitchens import resolve_scene
+
+    shutil.copytree(resolve_scene("coffee-on"), tmp_path / "my-scene")
+    monkeypatch.chdir(tmp_path)
+    assert parse_kitchens("grab-apple,my-scene") == ("grab-apple", str(tmp_path / "my-scene"))
