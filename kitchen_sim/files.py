@@ -54,3 +54,30 @@ def write_text_atomically(path: str | os.PathLike[str], text: str, *, overwrite:
         The path written.
     """
     return write_bytes_atomically(path, text.encode("utf-8"), overwrite=overwrite)
+
+
+def check_writable(path: str | os.PathLike[str], *, overwrite: bool) -> None:
+    """Refuse an output path before any work is done for it.
+
+    Args:
+        path: The file to be written (its missing parent directories would be created).
+        overwrite: Whether an existing file may be replaced.
+
+    Raises:
+        FileExistsError: If the file exists and ``overwrite`` is false.
+        IsADirectoryError: If the path is a directory.
+        NotADirectoryError: If an ancestor is a file.
+        PermissionError: If the directory it would be written in cannot be written.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise IsADirectoryError(f"{path}: is a directory, not a file")
+    if not overwrite and path.exists():
+        raise FileExistsError(f"{path} exists (pass --overwrite to replace it)")
+    parent = path.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise NotADirectoryError(f"{path}: {parent} is a file, not a directory")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise PermissionError(f"{path}: cannot write in {parent}")

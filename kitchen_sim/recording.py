@@ -25,7 +25,7 @@ import numpy as np
 
 from kitchen_sim.actions import ACTIONS, Actions, to_action
 from kitchen_sim.errors import CheckpointError, EpisodeError, KitchenSimError, UnknownKitchenError
-from kitchen_sim.files import write_text_atomically
+from kitchen_sim.files import check_writable, write_text_atomically
 from kitchen_sim.kitchens import BUNDLED, display_name, is_spec_path, resolve_scene
 
 if TYPE_CHECKING:
@@ -869,10 +869,9 @@ def record_episode(
         from kitchen_sim.render import check_video_path
 
         check_video_path(paths["video"])
-    if not overwrite:
-        for p in paths.values():
-            if p is not None and p.exists():
-                raise FileExistsError(f"{p} exists (pass --overwrite to replace it)")
+    for p in paths.values():
+        if p is not None:
+            check_writable(p, overwrite=overwrite)
     frames: list[np.ndarray] | None = [] if video else None
     episode = run_episode(env, policy, source=source, seed=seed, max_steps=max_steps, frames=frames)
     write_episode(episode, paths["episode"], overwrite=overwrite)

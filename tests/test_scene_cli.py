@@ -139,6 +139,14 @@ def test_show_draws_a_png_with_the_plan(tmp_path: Path, capsys: pytest.CaptureFi
     assert code == 0 and doc["optimal_actions"] > 0 and doc["reachable_cells"] > 50
     assert (tmp_path / "map.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert main(["scene", "show", str(spec), "--out", str(tmp_path / "map.jpg")]) == 2
+    # An existing map is kept unless --overwrite says otherwise, as every other output is.
+    drawn = (tmp_path / "map.png").read_bytes()
+    capsys.readouterr()
+    assert main(["scene", "show", str(spec), "--out", str(tmp_path / "map.png"), "--no-plan"]) == 2
+    assert "map.png exists (pass --overwrite to replace it)" in capsys.readouterr().err
+    assert (tmp_path / "map.png").read_bytes() == drawn
+    assert main(["scene", "show", str(spec), "--out", str(tmp_path / "map.png"), "--no-plan", "--overwrite"]) == 0
+    assert (tmp_path / "map.png").read_bytes() != drawn  # drawn without the plan's path
 
 
 @pytest.mark.parametrize("name", KITCHEN_NAMES)

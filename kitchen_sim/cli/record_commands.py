@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from kitchen_sim.cli import UsageError, emit, seed
+from kitchen_sim.files import check_writable
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,8 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _check_outputs(paths: list[str | None], overwrite: bool) -> None:
     """Refuse before any work is done, so a long recording never ends in a refused write."""
     for value in paths:
-        if value is not None and not overwrite and Path(value).exists():
-            raise FileExistsError(f"{value} exists (pass --overwrite to replace it)")
+        if value is not None:
+            check_writable(value, overwrite=overwrite)
 
 
 def _check_media(video: str | None, map_png: str | None) -> None:

@@ -46,6 +46,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = verbs.add_parser("show", help="draw the kitchen from above, with the planner's optimal path")
     p.add_argument("spec", help="a .toml or .json scene spec")
     p.add_argument("--out", required=True, help="the PNG to write")
+    p.add_argument("--overwrite", action="store_true", help="replace the PNG if it exists")
     p.add_argument("--no-plan", action="store_true", help="draw without running the planner")
     p.add_argument("--max-states", type=int, help="the planner's state budget (default: the planner's)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
@@ -125,6 +126,7 @@ def build_command(args: argparse.Namespace) -> int:
 def show_command(args: argparse.Namespace) -> int:
     """Draw a kitchen from above."""
     from kitchen_sim.compiler import compile_files, write_atomically
+    from kitchen_sim.files import check_writable
     from kitchen_sim.maps import draw_map
     from kitchen_sim.planner import PlanningError, plan
     from kitchen_sim.spec import load_spec
@@ -133,6 +135,7 @@ def show_command(args: argparse.Namespace) -> int:
     max_states = _budget(args.max_states)
     if not str(args.out).endswith(".png"):
         raise UsageError(f"--out {args.out}: the map is a PNG, so the file must end in .png")
+    check_writable(args.out, overwrite=args.overwrite)
     spec = load_spec(args.spec)
     with tempfile.TemporaryDirectory(prefix="kitchen-sim-show-") as tmp:
         scene = write_atomically(compile_files(spec, Path(args.spec).read_bytes()), Path(tmp) / "scene")
