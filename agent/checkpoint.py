@@ -11,6 +11,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -90,7 +91,10 @@ def load_checkpoint(path: str | os.PathLike[str], *, kind: str | None = None) ->
     if not path.is_file():
         raise CheckpointError(f"{path}: no such checkpoint")
     try:
-        tensors = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():
+            # On a plain pickle torch warns at length before it refuses; the error below says it in a line.
+            warnings.simplefilter("ignore")
+            tensors = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - torch raises many types for a damaged file
         # torch's own message runs to several sentences of advice about weights_only; the type is enough.
         raise CheckpointError(f"{path}: corrupt checkpoint, not loadable as plain tensors "
