@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from kitchen_sim.catalogue import CATALOGUE, FACING_YAW, Part, body_parts, door_part, surface_height
 from kitchen_sim.errors import SpecError
+from kitchen_sim.files import ordinary_mode
 from kitchen_sim.spec import GRID, FurnitureSpec, SceneSpec
 from kitchen_sim.vocabulary import TYPE_INFO
 
@@ -387,6 +388,7 @@ def write_atomically(files: dict[str, bytes], out_dir: str | Path, overwrite: bo
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     try:
+        ordinary_mode(tmp)
         for rel, data in files.items():
             target = tmp / rel
             target.parent.mkdir(parents=True, exist_ok=True)

@@ -31,15 +31,23 @@ def write_bytes_atomically(path: str | os.PathLike[str], data: bytes, *, overwri
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
-        # mkstemp creates the file 0600; give it the mode an ordinary open() would.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        ordinary_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def ordinary_mode(path: str | os.PathLike[str]) -> None:
+    """Give a file or directory made by ``tempfile`` (0600, 0700) the mode ``open`` or ``mkdir`` would.
+
+    Args:
+        path: The file or directory.
+    """
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(path, (0o777 if Path(path).is_dir() else 0o666) & ~umask)
 
 
 def write_text_atomically(path: str | os.PathLike[str], text: str, *, overwrite: bool = True) -> Path:

@@ -22,7 +22,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from kitchen_sim.bullet import pybullet
-from kitchen_sim.files import write_bytes_atomically
+from kitchen_sim.files import ordinary_mode, write_bytes_atomically
 from kitchen_sim.visibility import HEADING_VECTORS
 from kitchen_sim.world import ROBOT_RADIUS, KitchenWorld, Pose
 
@@ -276,6 +276,7 @@ def write_video(path: str | os.PathLike[str], frames: Sequence[np.ndarray], *, f
                                 pixelformat="yuv420p") as writer:
             for frame in frames:
                 writer.append_data(_even(frame))
+        ordinary_mode(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

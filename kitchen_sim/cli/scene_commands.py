@@ -56,14 +56,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def new_command(args: argparse.Namespace) -> int:
     """Write the template spec."""
     from kitchen_sim.authoring import template
-    from kitchen_sim.files import write_text_atomically
+    from kitchen_sim.files import check_writable, write_text_atomically
 
     text = template(args.name)
     out = Path(args.out) if args.out else Path(f"{args.name}.toml")
     if out.suffix != ".toml":
         raise UsageError(f"--out {out}: the template is TOML, so the file must end in .toml")
-    if out.exists() and not args.overwrite:
-        raise UsageError(f"{out} exists (pass --overwrite to replace it)")
+    check_writable(out, overwrite=args.overwrite)
     write_text_atomically(out, text)
     emit(args, {"spec": str(out), "name": args.name},
          f"wrote {out}\nnext: kitchen-sim scene validate {out}   (then: scene show, plan, train --kitchens {out})")
