@@ -10,8 +10,11 @@ import dataclasses
 import hashlib
 import json
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
+
+import numpy as np
 
 PROTOCOLS = ("per-kitchen", "multitask")
 OBS_MODES = ("paper", "goal")
@@ -138,8 +141,9 @@ class TrainConfig:
     def __post_init__(self) -> None:
         """Check every field, naming the one at fault."""
         for f in dataclasses.fields(self):
-            _check_type(f.name, getattr(self, f.name), f.default if f.default is not dataclasses.MISSING
-                        else f.default_factory())  # type: ignore[misc]
+            default = f.default if f.default is not dataclasses.MISSING else f.default_factory()  # type: ignore[misc]
+            # Frozen: the normalised value (a tuple for a list, an int for a numpy integer) is set directly.
+            object.__setattr__(self, f.name, _normalised(f.name, getattr(self, f.name), default))
         if self.seed < 0:
             raise ValueError(f"seed: must not be negative, got {self.seed}")
         if self.protocol not in PROTOCOLS:
@@ -196,11 +200,7 @@ class TrainConfig:
         unknown = sorted(set(doc) - names)
         if unknown:
             raise ValueError(f"config: unknown field(s) {', '.join(unknown)}")
-        values = dict(doc)
-        for key in ("kitchens", "hidden"):
-            if isinstance(values.get(key), list):
-                values[key] = tuple(values[key])
-        return cls(**values)
+        return cls(**doc)
 
     def digest(self) -> str:
         """Return a short hash of the config, which checkpoints carry to detect a mismatched run.
@@ -263,19 +263,23 @@ def epsilon(config: TrainConfig, t: int) -> float:
     return config.eps_end + (config.eps_start - config.eps_end) * math.exp(-t / config.eps_decay)
 
 
-def _check_type(name: str, value: Any, default: Any) -> None:
-    """Refuse a field whose value is not of its default's type (an int where a float is expected is fine)."""
+def _normalised(name: str, value: Any, default: Any) -> Any:
+    """A field's value as its default's type (a list as a tuple, a numpy number as a Python one), or ValueError."""
     if isinstance(default, bool):
-        ok = isinstance(value, bool)
+        if isinstance(value, bool | np.bool_):
+            return bool(value)
     elif isinstance(default, int):
-        ok = isinstance(value, int) and not isinstance(value, bool)
+        if isinstance(value, numbers.Integral) and not isinstance(value, bool | np.bool_):
+            return int(value)
     elif isinstance(default, float):
-        ok = isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+        if isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_) and math.isfinite(value):
+            # A Python int stays one: config digests hash the JSON, where 3 and 3.0 differ.
+            return value if isinstance(value, int) else float(value)
     elif isinstance(default, tuple):
-        kind = type(default[0])
-        ok = isinstance(value, tuple) and all(isinstance(v, kind) and not isinstance(v, bool) for v in value)
-    else:
-        ok = isinstance(value, type(default))
-    if not ok:
-        expected = f"a list of {type(default[0]).__name__}" if isinstance(default, tuple) else type(default).__name__
-        raise ValueError(f"{name}: expected {expected}, got {value!r}")
+        kind = numbers.Integral if isinstance(default[0], int) else str
+        if isinstance(value, list | tuple) and all(isinstance(v, kind) and not isinstance(v, bool) for v in value):
+            return tuple(int(v) if kind is numbers.Integral else v for v in value)
+    elif isinstance(value, type(default)):
+        return value
+    expected = f"a list of {type(default[0]).__name__}" if isinstance(default, tuple) else type(default).__name__
+    raise ValueError(f"{name}: expected {expected}, got {value!r}")

@@ -283,7 +283,8 @@ class KitchenEnv(gymnasium.Env):
             state: The snapshot.
 
         Raises:
-            ValueError: If the snapshot is from another version or kitchen.
+            ValueError: If the snapshot is from another version or kitchen, or malformed or at odds
+                with itself (`kitchen_sim.snapshots`); the env is then left as it was.
         """
         if not isinstance(state, dict) or state.get("version") != STATE_VERSION:
             found = state.get("version") if isinstance(state, dict) else state

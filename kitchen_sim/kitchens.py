@@ -82,7 +82,7 @@ def resolve_scene(kitchen: str | os.PathLike[str]) -> Path:
 
     Raises:
         UnknownKitchenError: If the name is not bundled and no such file exists.
-        SpecError: If a spec file is malformed, or fails a check that needs no physics.
+        SpecError: If a spec file is malformed, or its outline, task or start pose is unsound.
     """
     text = str(kitchen)
     if text in BUNDLED:
@@ -93,12 +93,12 @@ def resolve_scene(kitchen: str | os.PathLike[str]) -> Path:
             raise UnknownKitchenError(f"{text}: no such spec file")
         from kitchen_sim.compiler import compile_files, write_atomically
         from kitchen_sim.spec import load_spec
-        from kitchen_sim.validate import static_problems
+        from kitchen_sim.validate import blocking_problems
 
         spec = load_spec(path)
-        # The checks that need no physics, so a spec that `kitchen-sim scene validate` would refuse
-        # fails here, naming the spec's field, not later inside its compiled files or the planner.
-        errors = [p for p in static_problems(spec) if p.severity == "error"]
+        # A task no object can do, or a start off the grid, fails here, naming the spec's field, not
+        # later inside its compiled files or after the planner has searched its whole budget.
+        errors = blocking_problems(spec)
         if errors:
             raise SpecError(f"{errors[0].message} (`kitchen-sim scene validate {text}` lists every problem)",
                             path=text, field=errors[0].field)

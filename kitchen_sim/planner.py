@@ -198,17 +198,19 @@ def plan(
 
 def shortest_path(start: State, successors: Callable[[State], Iterator[tuple[Action, State, bool]]],
                   bound: Callable[[State], float], max_states: int) -> tuple[list[Action], list[State], int]:
-    """A* with unit action costs: a shortest action sequence from a state to a terminal one.
+    """A* with unit action costs: a shortest action sequence from a non-terminal state to a terminal one.
 
     Ties in the bound go to the state reached first, so with a bound of 0 this is breadth-first
     search. The bound need only be admissible (never above the actions left), not consistent: a
-    state reached again by a shorter path is expanded again, and the search ends only when no
-    state left to expand can lead to a terminal sooner than the best one found.
+    state reached again by a shorter path is expanded again. A state short of a terminal needs at
+    least one action, so the bound is taken as at least 1; then the first terminal reached ends the
+    search, since it is one action from the state of least bound-plus-depth, and no state left to
+    expand can lead to a terminal sooner.
 
     Args:
-        start: The first state.
+        start: The first state; it must not be terminal.
         successors: Per state, ``(action, next state, whether it is terminal)`` for each action
-            that does not fail, in the order to try them; a terminal one ends the state's list.
+            that does not fail, in the order to try them.
         bound: A lower bound on the actions left from a non-terminal state (``inf`` if none can lead
             to a terminal).
         max_states: Give up after expanding this many states.
@@ -223,12 +225,10 @@ def shortest_path(start: State, successors: Callable[[State], Iterator[tuple[Act
     parents: dict[State, tuple[State, Action] | None] = {start: None}
     depth = {start: 0}
     counter = itertools.count()
-    # Every state on the frontier is short of a terminal, so at least one action more: the floor of
-    # 1 lets breadth-first search (bound 0) stop at its first terminal, which is then the nearest.
     frontier = [(max(bound(start), 1), next(counter), 0, start)]
     expanded = 0
     goal: State | None = None
-    while frontier and (goal is None or frontier[0][0] < depth[goal]):
+    while frontier and goal is None:
         f, _, d, key = heapq.heappop(frontier)
         if math.isinf(f):
             break
@@ -243,8 +243,7 @@ def shortest_path(start: State, successors: Callable[[State], Iterator[tuple[Act
             parents[nxt] = (key, action)
             depth[nxt] = d + 1
             if terminated:
-                if goal is None or depth[nxt] < depth[goal]:
-                    goal = nxt
+                goal = nxt
                 break
             heapq.heappush(frontier, (d + 1 + max(bound(nxt), 1), next(counter), d + 1, nxt))
     if goal is None:

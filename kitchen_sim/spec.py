@@ -241,6 +241,8 @@ class _Reader:
                 self.fail(f"{path}.{key}", "unknown property")
             elif not isinstance(value, bool):
                 self.fail(f"{path}.{key}", f"expected true or false, got {value!r}")
+            elif key == "isPickedUp" and value:
+                self.fail(f"{path}.{key}", "an object starts in the kitchen, not held: leave isPickedUp out")
             else:
                 out[key] = value
         return out

@@ -203,22 +203,29 @@ def validate_spec(spec: SceneSpec, spec_bytes: bytes = b"", *, plan: bool = True
     return Report(name, tuple(problems), optimal)
 
 
-def static_problems(spec: SceneSpec) -> list[Problem]:
-    """The checks that need no physics: the outline, the task, references, furniture, objects, the start.
+def blocking_problems(spec: SceneSpec) -> list[Problem]:
+    """The errors that leave a spec without a sound task: the outline, the task, the start pose.
 
-    Cheap enough to run whenever a spec is loaded (`kitchen_sim.kitchens.resolve_scene` does).
+    A broken outline, a task no object of the kitchen can do, or a start off the grid or outside the
+    room. These need no physics, so `kitchen_sim.kitchens.resolve_scene` refuses a spec with any of
+    them when it loads it; problems of placement (furniture that overlaps, say) are left to
+    ``kitchen-sim scene validate``.
 
     Args:
         spec: The parsed spec.
 
     Returns:
-        The problems found, errors and warnings.
+        The errors found.
     """
-    return _static_checks(spec)[0]
+    problems = _check_outline(spec)
+    if not any(p.field == "room.outline" for p in problems):
+        problems += _check_start(spec)
+    problems += _check_task(spec)
+    return [p for p in problems if p.severity == "error"]
 
 
 def _static_checks(spec: SceneSpec) -> tuple[list[Problem], bool]:
-    """`static_problems`, and whether the spec is sound enough (outline, references) to compile and simulate."""
+    """The checks that need no physics, and whether the spec is sound enough (outline, references) to compile."""
     problems: list[Problem] = []
     problems += _check_outline(spec)
     problems += _check_task(spec)

@@ -247,6 +247,8 @@ class KitchenWorld:
             for prop, value in body.get("states", {}).items():
                 if prop not in states:
                     raise SceneError(f"{where}.states.{prop}: unknown property")
+                if prop == "isPickedUp" and value:
+                    raise SceneError(f"{where}.states.isPickedUp: a body starts in the kitchen, not held")
                 states[prop] = bool(value)
             obj = WorldObject(ident, otype, uid, bool(body["pickupable"]), bool(body["openable"]),
                               bool(body["toggleable"]), states)
@@ -646,7 +648,8 @@ class KitchenWorld:
         if self.signature not in self._records:
             self._records[self.signature] = (
                 self._geom_sig, self._state_sig, self.held, dict(self._body_poses), dict(self._joints),
-                tuple((o.states["isOpen"], o.states["isPickedUp"], o.states["isToggled"]) for o in self._ordered))
+                tuple((o.states["isOpen"], o.states["isPickedUp"], o.states["isToggled"]) for o in self._ordered),
+                self.epoch)
 
     def restore(self, signature: int, pose: Pose) -> None:
         """Return to a world state seen before, by its signature, and a pose: the fast `set_state`.
@@ -662,7 +665,7 @@ class KitchenWorld:
             KeyError: If this world never had that signature.
         """
         if signature != self.signature:
-            geom, switches, held, bodies, joints, dynamic = self._records[signature]
+            geom, switches, held, bodies, joints, dynamic, epoch = self._records[signature]
             for name, body_pose in bodies.items():
                 if self._body_poses[name] != body_pose:
                     self._set_body_pose(name, *body_pose)
@@ -673,6 +676,12 @@ class KitchenWorld:
                 states = obj.states
                 states["isOpen"], states["isPickedUp"], states["isToggled"] = is_open, picked, toggled
             self.held = held
+            if epoch != self.epoch:
+                # A state from before `invalidate_caches`: it takes a signature of this epoch, so
+                # nothing keyed by the old one (an env's transitions, a drawn map) is reused.
+                self.pose = pose
+                self._changed()
+                return
             self._load_derived(geom)
             self._geom_sig, self._state_sig, self.signature = geom, switches, signature
         self.pose = pose
@@ -967,7 +976,7 @@ class KitchenWorld:
             snapshot = parse_snapshot(state, self.objects, self._body_poses, self._joints)
         except ValueError as exc:
             raise ValueError(f"snapshot does not fit kitchen {self.name}: {exc}") from None
-        # Only bodies that differ are moved: restoring a snapshot is on the env's hot path.
+        # Only bodies that differ are moved: a snapshot often changes one body.
         for name, body_pose in snapshot.bodies.items():
             if self._body_poses[name] != body_pose:
                 self._set_body_pose(name, *body_pose)
@@ -983,6 +992,7 @@ class KitchenWorld:
     def reset(self) -> None:
         """Restore the kitchen's initial state (cheaply, when only the pose has changed)."""
         self.restore(self._initial_signature, self.start_pose)
+        self._initial_signature = self.signature  # of this epoch, once `invalidate_caches` has run
 
     def object_ids(self, object_type: str) -> tuple[str, ...]:
         """Return the ids of the objects of a type.

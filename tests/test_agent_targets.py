@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -66,6 +67,12 @@ def test_config_rejects_bad_values_naming_the_field(changes, field):
     with pytest.raises(ValueError, match="kitchens: expected a list of str, got 'grab-apple'"):
         TrainConfig.from_json({"kitchens": "grab-apple"})
     assert TrainConfig.from_json({"kitchens": ["grab-apple"], "hidden": [8]}).hidden == (8,)
+    # Lists and numpy numbers are taken as what they stand for, so the config still writes as JSON.
+    import numpy as np
+
+    config = TrainConfig(hidden=[32, 32], kitchens=["grab-apple"], seed=np.int64(3), lr=np.float32(0.5))
+    assert (config.hidden, config.kitchens, config.seed, config.lr) == ((32, 32), ("grab-apple",), 3, 0.5)
+    assert type(config.seed) is int and TrainConfig.from_json(json.loads(json.dumps(config.to_json()))) == config
 
 
 def test_an_update_bootstraps_each_transition_with_gamma_to_its_horizon():

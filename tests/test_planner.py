@@ -132,3 +132,18 @@ def test_shortest_path_with_a_zero_bound_is_breadth_first():
         shortest_path("S", _graph_successors, lambda s: 0, 2)
     with pytest.raises(PlanningError, match="cannot be completed"):
         shortest_path("A3", lambda s: iter(()), lambda s: 0, 100)
+
+
+def test_shortest_path_takes_a_zero_bound_of_a_state_short_of_the_goal_as_one():
+    # Every bound here is admissible. Taken as they are, K (depth 3, bound 0) ties with M (depth 2,
+    # bound 1) at 3 and, queued first, reaches G first, at depth 4; the shortest path, S R M G, has 3.
+    # A state short of a terminal needs an action, so its bound counts as at least 1, and M goes first.
+    edges = {"S": ["A", "R"], "A": ["P"], "P": ["K"], "K": ["G"], "R": ["M"], "M": ["G"]}
+    bounds = {"S": 0, "A": 0, "P": 0, "K": 0, "R": 2, "M": 1}
+
+    def successors(state):
+        for nxt in edges.get(state, []):
+            yield f"{state}->{nxt}", nxt, nxt == "G"
+
+    actions, states, _ = shortest_path("S", successors, bounds.__getitem__, 100)
+    assert states == ["S", "R", "M", "G"] and len(actions) == 3

@@ -203,3 +203,53 @@ def _drop_height(world) -> float:
     outcome = world.drop()
     assert outcome.ok, outcome.reason
     return world.get_state()["bodies"][outcome.target]["position"][2]
+
+
+def _carry(world, name: str, xy: tuple[float, float]) -> None:
+    """Move a static body through PyBullet, keeping its height and turn, and tell the world."""
+    uid = world._uid_of(name)
+    (_, _, z), quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=world.client)
+    pybullet.resetBasePositionAndOrientation(uid, (*xy, z), quat, physicsClientId=world.client)
+    world.invalidate_caches()
+
+
+def test_a_state_from_before_invalidate_caches_comes_back_under_a_new_signature():
+    # world.reset() brings back the start recorded before the chair moved; under its old signature
+    # the env would take it for the state it left and replay the move through the chair.
+    env = KitchenEnv("grab-apple")
+    env.reset(seed=0)
+    assert not env.step(Actions.MoveAhead)[4]["failed"]
+    env.reset(seed=0)
+    world = env.world
+    before = world.signature
+    _carry(world, "chair-1", world.cell_xy((world.start_pose.i + 2, world.start_pose.j)))
+    world.reset()
+    assert world.signature != before and world.pose == world.start_pose
+    info = env.step(Actions.MoveAhead)[4]
+    assert info["failed"] and info["fail_reason"] == "collision"
+    env.close()
+
+
+def test_subgoal_starts_are_worked_out_again_after_invalidate_caches():
+    # The garbage can carried into the fridge door's swing: the door can no longer be opened from
+    # anywhere, so the start at sub-goal 1 (the fridge open) no longer exists.
+    env = KitchenEnv("fridge-apple")
+    env.reset(seed=0, options={"subgoal": 1})
+    assert env.world.objects["fridge"].states["isOpen"]
+    env.reset(seed=0)
+    _carry(env.world, "garbage-can", (5.65, 4.85))
+    with pytest.raises(ValueError, match=r"sub-goal 0 \(OpenObject\(Fridge\)\) cannot be done from any reachable pose"):
+        env.reset(seed=0, options={"subgoal": 1})
+    env.close()
+
+
+def test_a_spec_cannot_start_an_object_held(tmp_path):
+    from kitchen_sim.authoring import template
+    from kitchen_sim.errors import SpecError
+
+    spec = tmp_path / "held.toml"
+    text = template("held")
+    at = text.index("[[objects]]")
+    spec.write_text(text[:at] + text[at:].replace("\n", "\nstates = {isPickedUp = true}\n", 1))
+    with pytest.raises(SpecError, match=r"objects\[0\]\.states\.isPickedUp: an object starts in the kitchen"):
+        KitchenEnv(str(spec))
