@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 from kitchen_sim.bullet import pybullet, quiet_stdout
-from kitchen_sim.compiler import MANIFEST
 from kitchen_sim.errors import SceneError
 from kitchen_sim.paths import assets_dir
 
@@ -85,14 +84,14 @@ def load_scene(client: int, scene_dir: Path, manifest: dict[str, Any], *, openab
     Args:
         client: The PyBullet client.
         scene_dir: The compiled scene directory.
-        manifest: Its manifest.
+        manifest: Its manifest, checked by `kitchen_sim.manifest.read_manifest`.
         openable: Whether to load the openable bodies (fridges, cabinets) too.
 
     Returns:
         The body ids.
 
     Raises:
-        SceneError: For a malformed body entry or a URDF that cannot be loaded.
+        SceneError: For a URDF that cannot be loaded.
     """
     c = client
     robot = load_urdf(c, assets_dir() / "robot" / "robot.urdf", (0.0, 0.0, ROBOT_HOVER), 0.0, maximal=True)
@@ -100,20 +99,13 @@ def load_scene(client: int, scene_dir: Path, manifest: dict[str, Any], *, openab
     room = load_urdf(c, scene_dir / "room.urdf", (0.0, 0.0, 0.0), 0.0, maximal=True)
     pybullet.setCollisionFilterGroupMask(room, -1, GROUP_STATIC, MASK_RESTING, physicsClientId=c)
     uids: dict[str, int] = {}
-    seen: set[str] = set()
-    for k, body in enumerate(manifest["bodies"]):
-        try:
-            ident, pickupable, opens = body["id"], bool(body["pickupable"]), bool(body["openable"])
-            if ident in seen:
-                raise SceneError(f"{scene_dir / MANIFEST}: bodies[{k}].id: duplicate id {ident!r}")
-            seen.add(ident)
-            if opens and not openable:
-                continue
-            # Bodies without a joint load as plain rigid bodies: a multibody costs the solver even when fixed.
-            uid = load_urdf(c, scene_dir / body["urdf"], tuple(body["position"]), float(body["yaw"]),
-                            fixed=not pickupable, maximal=not opens)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise SceneError(f"{scene_dir / MANIFEST}: bodies[{k}]: malformed body entry ({exc})") from None
+    for body in manifest["bodies"]:
+        ident, pickupable, opens = body["id"], body["pickupable"], body["openable"]
+        if opens and not openable:
+            continue
+        # Bodies without a joint load as plain rigid bodies: a multibody costs the solver even when fixed.
+        uid = load_urdf(c, scene_dir / body["urdf"], tuple(body["position"]), float(body["yaw"]),
+                        fixed=not pickupable, maximal=not opens)
         # Bullet files fixed bodies under its own static group (2) unless told otherwise; name the
         # groups explicitly so rays can tell structure from movable things.
         if pickupable:

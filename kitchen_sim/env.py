@@ -219,18 +219,18 @@ class KitchenEnv(gymnasium.Env):
 
     # -- state ---------------------------------------------------------------------------------
 
-    def _sync(self) -> None:
-        """Take the world's state as the env's.
-
-        Every cached transition is forgotten first if the world's caches were invalidated since
-        (`KitchenWorld.invalidate_caches`).
-        """
-        world = self.world
-        if world.epoch != self._epoch:
-            self._epoch = world.epoch
+    def _forget_an_old_epoch(self) -> None:
+        """Forget every cached transition if the world was invalidated since (`KitchenWorld.invalidate_caches`)."""
+        if self.world.epoch != self._epoch:
+            self._epoch = self.world.epoch
             for table in (self._steps, self._obs, self._views, self._targets, self._subgoal_signatures):
                 table.clear()
             self._last_view = (None, -1, None)
+
+    def _sync(self) -> None:
+        """Take the world's state as the env's, after `_forget_an_old_epoch`."""
+        world = self.world
+        self._forget_an_old_epoch()
         self._key = self._state_key()
         # The pose object itself: `step` notices a world moved by anything but this env by identity.
         self._at = world.pose
@@ -336,7 +336,7 @@ class KitchenEnv(gymnasium.Env):
         subgoal = (options or {}).get("subgoal", 0)
         if not isinstance(subgoal, int) or isinstance(subgoal, bool) or not 0 <= subgoal < len(self.task):
             raise ValueError(f"subgoal option {subgoal!r} does not fit a task of {len(self.task)} sub-goals")
-        self._sync()
+        self._forget_an_old_epoch()  # before sub-goal starts are looked up
         self.world.reset()
         if subgoal:
             self.world.restore(self._subgoal_signature(subgoal), self.world.start_pose)

@@ -8,13 +8,14 @@ file and the field.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 from kitchen_sim.actions import to_action
 from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION
 from kitchen_sim.errors import SceneError
+from kitchen_sim.snapshots import is_number
+from kitchen_sim.vocabulary import PROPERTIES, TYPE_INFO
 
 _BODY_FIELDS: dict[str, tuple[type | tuple[type, ...], str]] = {
     "id": (str, "a string"),
@@ -61,12 +62,8 @@ def read_manifest(scene_dir: Path) -> dict[str, Any]:
     return data
 
 
-def _number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def _numbers(value: Any, n: int) -> bool:
-    return isinstance(value, list) and len(value) == n and all(_number(v) for v in value)
+    return isinstance(value, list) and len(value) == n and all(is_number(v) for v in value)
 
 
 def _check(data: dict[str, Any]) -> None:
@@ -74,7 +71,7 @@ def _check(data: dict[str, Any]) -> None:
     if not isinstance(data["name"], str) or not data["name"]:
         raise ValueError(f"name: expected a non-empty string, got {data['name']!r}")
     robot = data["robot"]
-    if not isinstance(robot, dict) or not _numbers(robot.get("start"), 2) or not _number(robot.get("heading")):
+    if not isinstance(robot, dict) or not _numbers(robot.get("start"), 2) or not is_number(robot.get("heading")):
         raise ValueError(f"robot: expected {{\"start\": [x, y], \"heading\": degrees}}, got {robot!r}")
     outline = data["outline"]
     if not isinstance(outline, list) or len(outline) < 3 or not all(_numbers(p, 2) for p in outline):
@@ -92,6 +89,7 @@ def _check(data: dict[str, Any]) -> None:
     bodies = data["bodies"]
     if not isinstance(bodies, list):
         raise ValueError(f"bodies: expected a list, got {bodies!r}")
+    seen: set[str] = set()
     for k, body in enumerate(bodies):
         if not isinstance(body, dict):
             raise ValueError(f"bodies[{k}]: expected a table, got {body!r}")
@@ -100,7 +98,32 @@ def _check(data: dict[str, Any]) -> None:
                 raise ValueError(f"bodies[{k}].{name}: missing")
             if not isinstance(body[name], kind):
                 raise ValueError(f"bodies[{k}].{name}: expected {words}, got {body[name]!r}")
-        if not isinstance(body.get("states", {}), dict):
-            raise ValueError(f"bodies[{k}].states: expected a table, got {body['states']!r}")
-        if not _numbers(body.get("position"), 3) or not _number(body.get("yaw")):
+        if not _numbers(body.get("position"), 3) or not is_number(body.get("yaw")):
             raise ValueError(f"bodies[{k}]: expected a position [x, y, z] and a yaw")
+        _check_body(k, body, seen)
+
+
+def _check_body(k: int, body: dict[str, Any], seen: set[str]) -> None:
+    """Raise ValueError for a body the world could not model: its fields have the right types already."""
+    where, ident, otype = f"bodies[{k}]", body["id"], body["type"]
+    if ident in seen:
+        raise ValueError(f"{where}.id: duplicate id {ident!r}")
+    seen.add(ident)
+    # The door-free settling client leaves out every openable body: the world must know each one's
+    # doors, and none may be a body that drops.
+    if body["openable"] and otype is None:
+        raise ValueError(f"{where}.type: an openable body needs an object type")
+    if body["openable"] and body["pickupable"]:
+        raise ValueError(f"{where}: a body cannot be both openable and pickupable")
+    if otype is not None and otype not in TYPE_INFO:
+        raise ValueError(f"{where}.type: unknown object type {otype!r}")
+    states = body.get("states", {})
+    if not isinstance(states, dict):
+        raise ValueError(f"{where}.states: expected a table, got {states!r}")
+    for prop, value in states.items():
+        if prop not in PROPERTIES:
+            raise ValueError(f"{where}.states.{prop}: unknown property")
+        if not isinstance(value, bool):
+            raise ValueError(f"{where}.states.{prop}: expected true or false, got {value!r}")
+        if prop == "isPickedUp" and value:
+            raise ValueError(f"{where}.states.isPickedUp: a body starts in the kitchen, not held")

@@ -192,7 +192,7 @@ def plan(
         actions, keys, expanded = shortest_path(start, successors, bound, max_states)
     except PlanningError as exc:
         raise PlanningError(f"{env.world.name}: {exc}") from None
-    env.restore_key(keys[-1])
+    # The search ends on the step that reached the goal, so the env is left at the plan's end.
     return Plan(env.world.name, tuple(actions), tuple(KitchenEnv.unpack_key(k)[0] for k in keys), expanded)
 
 

@@ -65,12 +65,20 @@ def rounded(values: Any, n: int, where: str) -> tuple[float, ...]:
     Raises:
         ValueError: If ``values`` is not ``n`` finite numbers.
     """
-    if not isinstance(values, list | tuple) or len(values) != n or not all(_is_number(v) for v in values):
+    if not isinstance(values, list | tuple) or len(values) != n or not all(is_number(v) for v in values):
         raise ValueError(f"{where}: expected {n} finite numbers, got {values!r}")
     return tuple(round(float(v), ROUND) for v in values)
 
 
-def _is_number(value: Any) -> bool:
+def is_number(value: Any) -> bool:
+    """Return whether a JSON value is a finite number (true and false are not numbers).
+
+    Args:
+        value: The value.
+
+    Returns:
+        True for a finite int or float.
+    """
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 

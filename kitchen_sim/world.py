@@ -179,7 +179,8 @@ class KitchenWorld:
         self._body_samples: dict[int, tuple[Any, np.ndarray, Target]] = {}
         # Drops settle in clients of their own (`kitchen_sim.settling`), one without the openable
         # bodies and one with them, by whether an openable body can be reached; each is made at its
-        # first drop. Keyed by that choice; None marks one whose scene files are gone.
+        # first drop. Keyed by that choice; None marks one that cannot be used (the scene files are
+        # gone, or bodies were moved through PyBullet: `invalidate_caches`).
         self._settlers: dict[bool, SettlingClient | None] = {}
         self.queries: Counter[str] = Counter()
         self.epoch = 0
@@ -204,7 +205,6 @@ class KitchenWorld:
         self._derived: dict[int, tuple[Any, ...]] = {}
         self._records: dict[int, tuple[Any, ...]] = {}
         self._changed()
-        self._initial = self.get_state()
         self._initial_signature = self.signature
 
     def _load(self) -> None:
@@ -220,18 +220,9 @@ class KitchenWorld:
         # PyBullet's read-back of a quaternion can differ from what was set in the last bit.
         self._body_poses: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
         self._joints: dict[str, float] = {}
-        for k, body in enumerate(self.manifest["bodies"]):
-            where = f"{self.scene_dir / MANIFEST}: bodies[{k}]"
-            try:
-                ident, _kind, otype = body["id"], body["kind"], body["type"]
-            except KeyError as exc:
-                raise SceneError(f"{where}: malformed body entry ({exc})") from None
-            # The door-free client leaves out every openable body: the world must know each one's
-            # doors, and none may be a body that drops.
-            if body["openable"] and otype is None:
-                raise SceneError(f"{where}.type: an openable body needs an object type")
-            if body["openable"] and body["pickupable"]:
-                raise SceneError(f"{where}: a body cannot be both openable and pickupable")
+        # Every field read here was checked by `kitchen_sim.manifest.read_manifest`.
+        for body in self.manifest["bodies"]:
+            ident, otype = body["id"], body["type"]
             uid = scene.uids[ident]
             self._uid_to_name[uid] = ident
             if body["pickupable"]:
@@ -240,18 +231,9 @@ class KitchenWorld:
                 self._movable.append(ident)
             if otype is None:
                 continue
-            if otype not in TYPE_INFO:
-                raise SceneError(f"{where}.type: unknown object type {otype!r}")
-            info = TYPE_INFO[otype]
-            states = {p: p in info.fixed_properties for p in PROPERTIES}
-            for prop, value in body.get("states", {}).items():
-                if prop not in states:
-                    raise SceneError(f"{where}.states.{prop}: unknown property")
-                if prop == "isPickedUp" and value:
-                    raise SceneError(f"{where}.states.isPickedUp: a body starts in the kitchen, not held")
-                states[prop] = bool(value)
-            obj = WorldObject(ident, otype, uid, bool(body["pickupable"]), bool(body["openable"]),
-                              bool(body["toggleable"]), states)
+            states = {p: p in TYPE_INFO[otype].fixed_properties for p in PROPERTIES}
+            states.update(body.get("states", {}))
+            obj = WorldObject(ident, otype, uid, body["pickupable"], body["openable"], body["toggleable"], states)
             if obj.openable:
                 obj.door_joint = DOOR_LINK
                 self._set_joint(ident, OPEN_ANGLE if states["isOpen"] else 0.0, obj)

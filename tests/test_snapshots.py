@@ -12,6 +12,7 @@ from kitchen_sim.bullet import pybullet
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.settling import PARK
 from kitchen_sim.world import DROP_AHEAD, Pose
+from tests.test_world import _holding
 
 
 def _copy(state: dict) -> dict:
@@ -180,23 +181,13 @@ def test_drops_after_invalidate_caches_land_on_furniture_moved_through_pybullet(
     table = world._uid_of("table")
     top = pybullet.getAABB(table, -1, physicsClientId=world.client)[1][2]
     (_, _, z), quat = pybullet.getBasePositionAndOrientation(table, physicsClientId=world.client)
-    world.set_state(_holding(world, "egg", world.start_pose))
+    world.set_state(_holding(world.get_state(), "egg", world.start_pose))
     assert _drop_height(world) < 0.2, "the egg should land on the floor in front of the start"
     x, y = world.cell_xy(world.start_pose.cell)
     pybullet.resetBasePositionAndOrientation(table, (x + DROP_AHEAD, y, z), quat, physicsClientId=world.client)
     world.invalidate_caches()
-    world.set_state(_holding(world, "egg", world.start_pose))
+    world.set_state(_holding(world.get_state(), "egg", world.start_pose))
     assert _drop_height(world) > top - 0.05
-
-
-def _holding(world, oid: str, pose: Pose) -> dict:
-    """The world's snapshot with nothing but one object held, and the robot at a pose."""
-    state = _copy(world.get_state())
-    assert state["held"] is None
-    state["held"], state["pose"] = oid, list(pose)
-    state["states"][oid]["isPickedUp"] = True
-    state["bodies"][oid] = {"position": list(PARK), "orientation": [0.0, 0.0, 0.0, 1.0]}
-    return state
 
 
 def _drop_height(world) -> float:
