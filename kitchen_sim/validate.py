@@ -30,6 +30,7 @@ from kitchen_sim.bullet import pybullet
 from kitchen_sim.catalogue import CATALOGUE, surface_height
 from kitchen_sim.compiler import OPEN_ANGLE, compile_files, footprint, grid_point, wall_mount, write_atomically
 from kitchen_sim.errors import SpecError
+from kitchen_sim.outline import point_in_outline
 from kitchen_sim.planner import DEFAULT_MAX_STATES
 from kitchen_sim.spec import GRID, FurnitureSpec, Problem, RobotSpec, SceneSpec, load_spec, spec_from_dict
 from kitchen_sim.vocabulary import TYPE_INFO
@@ -259,14 +260,6 @@ def _snap(value: float) -> float:
 # -- geometry from the spec alone --------------------------------------------------------------
 
 
-def _point_in_outline(outline: tuple[tuple[float, float], ...], x: float, y: float) -> bool:
-    inside = False
-    for (ax, ay), (bx, by) in zip(outline, outline[1:] + outline[:1], strict=True):
-        if (ay > y) != (by > y) and x < ax + (y - ay) * (bx - ax) / (by - ay):
-            inside = not inside
-    return inside
-
-
 def _area(points: list[tuple[float, float]]) -> float:
     return 0.5 * abs(sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(points, points[1:] + points[:1], strict=True)))
 
@@ -487,7 +480,7 @@ def _check_start(spec: SceneSpec) -> list[Problem]:
     if grid_point(x, y) is None:
         problems.append(Problem("robot.start", f"[{x:g}, {y:g}] is off the {GRID:g} m grid (nearest grid point: "
                                                f"[{_snap(x):g}, {_snap(y):g}])"))
-    if not _point_in_outline(spec.room.outline, x, y):
+    if not point_in_outline(spec.room.outline, x, y):
         problems.append(Problem("robot.start", f"[{x:g}, {y:g}] lies outside the room outline"))
     return problems
 
@@ -679,7 +672,7 @@ def _check_floor_split(spec: SceneSpec, world: Any, earlier: list[Problem]) -> l
     ys = [p[1] for p in outline]
     cells = [(i, j) for i in range(math.floor(min(xs) / GRID), math.ceil(max(xs) / GRID) + 1)
              for j in range(math.floor(min(ys) / GRID), math.ceil(max(ys) / GRID) + 1)
-             if _point_in_outline(outline, i * GRID, j * GRID)]
+             if point_in_outline(outline, i * GRID, j * GRID)]
     free = {cell for cell in cells if not world.collides_static(cell)}
     reachable = world.flood_fill(world.collides_static)
     stranded = free - reachable

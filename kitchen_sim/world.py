@@ -32,6 +32,7 @@ from kitchen_sim.compiler import MANIFEST, OPEN_ANGLE, grid_point
 from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
 from kitchen_sim.manifest import read_manifest
+from kitchen_sim.outline import point_in_outline
 from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
 from kitchen_sim.settling import PARK, BodyPose, SettlingClient, settle
 from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast_rays, sight_lines
@@ -749,11 +750,14 @@ class KitchenWorld:
     def drop(self) -> Outcome:
         """Release the held object in front of the robot and let it settle.
 
-        The object is placed just above the first surface below the release point, checked for free
-        space, then simulated for a bounded number of fixed time steps.
+        The release point lies `DROP_AHEAD` in front of the robot. It must be inside the room's
+        outline, and the way to it at the camera's height must be clear (no wall, closed door or
+        carcass between); the object is then placed just above the first surface below that point,
+        checked for free space, and simulated for a bounded number of fixed time steps.
 
         Returns:
-            The outcome; it fails when nothing is held or there is no free space in front.
+            The outcome; it fails when nothing is held, the way in front is blocked, or there is no
+            free space in front.
         """
         if self.held is None:
             return Outcome(False, "nothing held")
@@ -786,8 +790,18 @@ class KitchenWorld:
         self.queries["drop"] += 1
         c = self._client
         self._place_robot(self.pose.cell, self.pose.heading)
-        hit = pybullet.rayTestBatch([[tx, ty, self.camera.height]], [[tx, ty, -0.05]], collisionFilterMask=RAY_MASK,
-                                    physicsClientId=c)[0]
+        if not point_in_outline(self.manifest["outline"], tx, ty):
+            return ("the way in front is blocked", None)
+        # The object is carried at the camera's height out to the release column, then lowered: a wall,
+        # a closed door or a carcass between the robot and that column stops the drop, and the vertical
+        # ray below would otherwise start beyond it (inside a closed fridge, or past the outline).
+        top = self.camera.height
+        way, down = pybullet.rayTestBatch([self.eye(self.pose).tolist(), [tx, ty, top]],
+                                          [[tx, ty, top], [tx, ty, -0.05]], collisionFilterMask=RAY_MASK,
+                                          physicsClientId=c)
+        if way[0] >= 0:
+            return ("the way in front is blocked", None)
+        hit = down
         if hit[0] < 0 or hit[4][2] < 0.7:
             return ("no free space in front", None)
         lo, hi = pybullet.getAABB(obj.uid, -1, physicsClientId=c)
