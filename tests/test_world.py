@@ -199,7 +199,7 @@ def test_drop_fails_without_free_space(world_factory):
     assert world.drop().reason == "nothing held"
     world.set_state(_holding(world.get_state(), "bowl", Pose(1, 10, 2)))  # facing the west wall, 0.25 m away
     outcome = world.drop()
-    assert not outcome.ok and outcome.reason == "no free space in front"
+    assert not outcome.ok and outcome.reason == "the way in front is blocked"
     assert world.held == "bowl"
 
 
