@@ -76,3 +76,14 @@ def test_every_successful_drop_lands_inside_the_room_and_outside_closed_openable
             inside = all(lo[k] < v < hi[k] for k, v in enumerate((x, y, z)))
             assert not inside, f"{kitchen}: dropped from {pose} into a closed openable at {(x, y, z)}"
     assert dropped > 50
+
+
+def test_a_clear_way_to_a_spot_too_tight_for_the_object_is_still_refused(world_factory):
+    # Facing the south wall from 0.5 m: the release point is inside the room, 0.05 m from the wall,
+    # and the bowl would overlap it.
+    world = world_factory("grab-apple")
+    world.set_state(_holding(world.get_state(), "bowl", Pose(1, 2, 3)))
+    held = world.get_state()
+    outcome = world.drop()
+    assert not outcome.ok and outcome.reason == "no free space in front"
+    assert world.get_state() == held
