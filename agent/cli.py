@@ -1,6 +1,7 @@
 """The learner's commands: ``kitchen-sim train`` and ``kitchen-sim evaluate``.
 
-Torch is imported inside the command functions, so ``kitchen_sim`` starts without the learner loaded.
+Torch is imported inside the command functions, so ``kitchen_sim`` starts without the learner loaded,
+and without torch installed the commands say what to install.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import os
 import time
 from pathlib import Path
 
+from agent import require_torch
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
 from kitchen_sim.cli import seed
 from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene
@@ -109,6 +111,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
 
 def train_command(args: argparse.Namespace) -> int:
     """Train a new run, or resume one."""
+    require_torch("kitchen-sim train")
     from agent.train import resume, train
 
     started = time.perf_counter()
@@ -140,6 +143,7 @@ def train_command(args: argparse.Namespace) -> int:
 
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a run's saved policies greedily from each kitchen's fixed start."""
+    require_torch("kitchen-sim evaluate")
     from agent.evaluate import evaluate_run
     from kitchen_sim.cli import emit
 

@@ -42,3 +42,12 @@ class EpisodeError(KitchenSimError):
 
 class CheckpointError(KitchenSimError):
     """A checkpoint or run directory is corrupt or does not match the run."""
+
+
+class MissingDependencyError(KitchenSimError):
+    """An optional package that a command needs is not installed: the message says what to install."""
+
+
+TRAIN_EXTRA_HINT = ("pip install 'kitchen-sim[train]' (on a CPU-only machine, first: "
+                    "pip install torch --index-url https://download.pytorch.org/whl/cpu)")
+"""How to install the learner's dependencies, for errors that need them."""

@@ -165,11 +165,13 @@ def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
         CheckpointError: If the kitchen is not in the run or its checkpoint is bad.
     """
     try:
-        from agent.policy import load_policy
-        from agent.rundir import kitchen_names, policy_path, read_config
+        from agent import require_torch
     except ModuleNotFoundError as exc:
         raise KitchenSimError(f"{run_dir}: recording a trained policy needs the learner package 'agent' "
                               f"({exc.name} is missing)") from None
+    require_torch(f"{run_dir}: recording a trained policy")
+    from agent.policy import load_policy
+    from agent.rundir import kitchen_names, policy_path, read_config
     config = read_config(run_dir)
     scenes = dict(zip(kitchen_names(config), config.kitchens, strict=True))
     name = str(kitchen)

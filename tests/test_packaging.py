@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 import tomllib
 from pathlib import Path
 
@@ -40,3 +42,56 @@ def test_the_wheel_maps_assets_into_the_package_and_ships_every_subpackage():
     patterns = config["package-data"]["kitchen_sim.assets"]
     suffixes = {p.suffix for p in (ROOT / "assets").rglob("*") if p.is_file()}
     assert suffixes <= {"." + pattern.rsplit(".", 1)[-1] for pattern in patterns}, suffixes
+
+
+def test_the_simulator_needs_no_torch_and_training_is_the_train_extra():
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    assert not any(dep.startswith("torch") for dep in project["dependencies"])
+    assert any(dep.startswith("torch") for dep in project["optional-dependencies"]["train"])
+
+
+_TORCH_BLOCKED = """
+import sys
+class Blocker:
+    def find_spec(self, name, path=None, target=None):
+        if name == "torch" or name.startswith("torch."):
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+sys.meta_path.insert(0, Blocker())
+import importlib.util
+importlib.util.find_spec = (lambda real: lambda name, *a: None if name.split(".")[0] == "torch"
+                            else real(name, *a))(importlib.util.find_spec)
+"""
+
+
+def _without_torch(code: str, tmp_path: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", _TORCH_BLOCKED + code], capture_output=True, text=True,
+                          cwd=tmp_path, timeout=300)
+
+
+def test_kitchen_sim_imports_makes_and_steps_an_env_with_torch_absent(tmp_path):
+    done = _without_torch("""
+import gymnasium, kitchen_sim
+from kitchen_sim.cli import main
+env = gymnasium.make("KitchenSim/GrabApple-v0")
+env.reset(seed=0)
+for a in range(12):
+    env.step(a)
+assert main(["plan", "grab-apple", "--json"]) == 0
+assert "torch" not in sys.modules
+print("stepped")
+""", tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "stepped" in done.stdout
+
+
+@pytest.mark.parametrize("argv", [["train", "--kitchens", "grab-apple", "--out", "run"], ["evaluate", "run"]])
+def test_the_learners_commands_say_what_to_install_without_torch(tmp_path, argv):
+    done = _without_torch(f"""
+from kitchen_sim.cli import main
+raise SystemExit(main({argv!r}))
+""", tmp_path)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "needs PyTorch" in lines[0] and "kitchen-sim[train]" in lines[0], done.stderr
+    assert "download.pytorch.org/whl/cpu" in lines[0]
+    assert not (tmp_path / "run").exists()

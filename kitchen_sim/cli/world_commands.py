@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 
 from kitchen_sim.cli import emit, seed
@@ -25,8 +26,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("bench", help="measure env throughput (random policy, all bundled kitchens)")
     p.add_argument("--steps", type=int, default=30_000, help="env steps per kitchen and mode")
     p.add_argument("--seed", type=seed, default=0)
-    p.add_argument("--learner-steps", type=int, default=3000,
-                   help="env steps of Double-DQN training to time on grab-apple (0 skips the learner)")
+    p.add_argument("--learner-steps", type=int, default=None,
+                   help="env steps of Double-DQN training to time on grab-apple (default 3000 when torch is "
+                        "installed, else 0; 0 skips the learner)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.set_defaults(func=bench_command)
 
@@ -67,12 +69,19 @@ def bench_command(args: argparse.Namespace) -> int:
 
     if args.steps <= 0:
         raise ValueError(f"--steps must be positive, got {args.steps}")
+    if args.learner_steps is None:
+        args.learner_steps = 3000 if importlib.util.find_spec("torch") is not None else 0
+        if not args.learner_steps:
+            print("kitchen-sim bench: torch is not installed, so the learner is not timed", file=sys.stderr)
     if args.learner_steps < 0:
         raise ValueError(f"--learner-steps must not be negative, got {args.learner_steps}")
     doc = run_env_bench(steps=args.steps, seed=args.seed)
     lines = [f"{mode:<28} {fig['steps_per_s']:>10,.0f} steps/s" for mode, fig in doc["modes"].items()]
     if args.learner_steps:
         # Imported here: the simulator's commands must not load torch.
+        from agent import require_torch
+
+        require_torch("kitchen-sim bench --learner-steps")
         from agent.throughput import learner_steps_per_s
 
         rate = learner_steps_per_s("grab-apple", args.learner_steps, args.seed)
