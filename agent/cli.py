@@ -56,7 +56,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.set_defaults(func=train_command)
-    p = sub.add_parser("evaluate", help="run each kitchen's saved policy greedily against the optimal plan")
+    p = sub.add_parser("evaluate", help="run each kitchen's saved policy greedily against the optimal plan "
+                       "(exit 1 if any kitchen is not completed)")
     p.add_argument("run_dir", help="a run directory written by 'kitchen-sim train'")
     p.add_argument("--no-episodes", action="store_true",
                    help="skip recording each kitchen's test episode, GIF and map into RUN_DIR/episodes/")
@@ -149,7 +150,8 @@ def evaluate_command(args: argparse.Namespace) -> int:
 
     doc = evaluate_run(args.run_dir, episodes=not args.no_episodes)
     emit(args, doc, "\n".join(_row_text(r) for r in doc["kitchens"]))
-    return 0
+    # A kitchen its policy does not complete is a negative verdict, not bad input (that is 2).
+    return 0 if all(row["success"] for row in doc["kitchens"]) else 1
 
 
 def _row_text(row: dict) -> str:

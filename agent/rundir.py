@@ -63,6 +63,8 @@ def read_config(run_dir: str | os.PathLike[str]) -> TrainConfig:
         CheckpointError: If the directory is not a run or its config is unreadable.
     """
     path = Path(run_dir) / CONFIG
+    if not Path(run_dir).exists():
+        raise CheckpointError(f"{run_dir}: no such run directory")
     if not path.is_file():
         raise CheckpointError(f"{run_dir}: not a training run (no {CONFIG})")
     try:

@@ -27,8 +27,8 @@ def test_train_then_evaluate_through_the_cli(tmp_path):
     assert header[:8] == ["kitchen", "episode", "return", "avg_return_100", "goals", "actions", "fails", "epsilon"]
     assert json.loads((run / "config.json").read_text())["until_optimal"] is True
     evaluated = _run("evaluate", str(run), "--json")
-    assert evaluated.returncode == 0, evaluated.stderr
     rows = json.loads(evaluated.stdout)["kitchens"]
+    assert evaluated.returncode == (0 if rows[0]["success"] else 1), evaluated.stderr
     assert [set(r) for r in rows] == [{"name", "success", "actions", "fails", "optimal_actions", "episode"}]
     assert rows[0]["name"] == "grab-apple" and rows[0]["optimal_actions"] == doc["kitchens"][0]["optimal_actions"]
     # The test episode is recorded with its GIF and map, and replays identically.
@@ -59,7 +59,34 @@ def test_bad_arguments_exit_2(capsys):
     assert main(["train", "--resume", "x", "--seed", "3"]) == 2
     assert "drop --seed" in capsys.readouterr().err
     assert main(["evaluate", "/nonexistent/run"]) == 2
-    assert "not a training run" in capsys.readouterr().err
+    assert "/nonexistent/run: no such run directory" in capsys.readouterr().err
+    assert main(["evaluate", "/"]) == 2
+    assert "/: not a training run (no config.json)" in capsys.readouterr().err
+
+
+def test_evaluate_exits_1_when_a_kitchen_is_not_completed(tmp_path):
+    run = tmp_path / "run"
+    done = _run("train", "--kitchens", "lights-off", "--episodes", "1", "--out", str(run), "--no-progress")
+    assert done.returncode == 0, done.stderr
+    evaluated = _run("evaluate", str(run), "--no-episodes", "--json")
+    rows = json.loads(evaluated.stdout)["kitchens"]
+    assert not rows[0]["success"], "one episode of training does not reach the light switch"
+    assert evaluated.returncode == 1 and "error" not in evaluated.stderr
+
+
+def test_bare_commands_print_their_help_and_version_is_there(capsys):
+    from kitchen_sim import __version__
+    from kitchen_sim.cli import main
+
+    assert main([]) == 2
+    out = capsys.readouterr().out
+    assert out.startswith("usage: kitchen-sim") and "train" in out and "exit codes" in out
+    assert main(["scene"]) == 2
+    out = capsys.readouterr()
+    assert out.out.startswith("usage: kitchen-sim scene") and "scene_command" not in out.out + out.err
+    with pytest.raises(SystemExit) as exited:
+        main(["--version"])
+    assert exited.value.code == 0 and capsys.readouterr().out.strip() == f"kitchen-sim {__version__}"
 
 
 @pytest.mark.parametrize("argv", [["train", "--kitchens", "grab-apple", "--episodes", "1", "--out", "{tmp}/run"],

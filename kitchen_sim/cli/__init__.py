@@ -1,7 +1,10 @@
 """The ``kitchen-sim`` command line: a thin front end over functions tests can call directly.
 
 Every command takes ``--json``, which prints one JSON document on stdout and nothing else there;
-progress and logs go to stderr. Exit code 0 on success, 2 on bad input with a one-line error.
+progress and logs go to stderr. Exit codes (`EXIT_CODES`, and docs/cli.md): 0 on success, 1 when the
+command ran but its verdict is negative (``evaluate`` with a kitchen not solved, ``replay`` with a
+divergence), 2 on bad input with a one-line error, 130 when interrupted. A command or group given
+without its verb prints its help, with code 2.
 """
 
 from __future__ import annotations
@@ -22,6 +25,11 @@ COMMAND_MODULES: tuple[str, ...] = (
     "kitchen_sim.cli.record_commands",
     "agent.cli",
 )
+
+
+EXIT_CODES = {0: "success", 1: "ran, but the verdict is negative (a kitchen not solved, a replay that diverged)",
+              2: "bad input: a one-line error names the file, field or argument", 130: "interrupted"}
+"""What each exit code of ``kitchen-sim`` means."""
 
 
 class UsageError(KitchenSimError):
@@ -71,14 +79,32 @@ def emit(args: argparse.Namespace, document: Any, text: str) -> None:
     sys.stdout.flush()
 
 
+def show_help(parser: argparse.ArgumentParser) -> int:
+    """Print a parser's help, for a command group given without its verb.
+
+    Args:
+        parser: The command's parser.
+
+    Returns:
+        2, the exit code of a usage error.
+    """
+    parser.print_help()
+    return 2
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the parser with every available command registered.
 
     Returns:
         The parser.
     """
-    parser = _Parser(prog="kitchen-sim", description="Headless physics-backed kitchens for task-and-motion planning.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    from kitchen_sim import __version__
+
+    parser = _Parser(prog="kitchen-sim", description="Headless physics-backed kitchens for task-and-motion planning.",
+                     epilog="exit codes: " + "; ".join(f"{code} {meaning}" for code, meaning in EXIT_CODES.items()))
+    parser.add_argument("--version", action="version", version=f"kitchen-sim {__version__}")
+    parser.set_defaults(func=lambda args: show_help(parser))
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMAND_MODULES:
         try:
             module = importlib.import_module(name)

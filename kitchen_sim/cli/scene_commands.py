@@ -9,7 +9,7 @@ import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
-from kitchen_sim.cli import UsageError, emit
+from kitchen_sim.cli import UsageError, emit, show_help
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         sub: The subparsers to add to.
     """
     scene = sub.add_parser("scene", help="author kitchens: new, validate, build, show a scene spec")
-    verbs = scene.add_subparsers(dest="scene_command", required=True, parser_class=type(scene))
+    verbs = scene.add_subparsers(dest="scene_command", metavar="VERB", parser_class=type(scene))
+    scene.set_defaults(func=lambda args: show_help(scene))
 
     p = verbs.add_parser("new", help="write a commented template spec that validates and plans as it is")
     p.add_argument("name", help="the kitchen name (letters, digits, '-', '_', '.')")
