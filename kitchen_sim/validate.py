@@ -93,10 +93,24 @@ class Report:
         lines = [f"{self.spec}: {p.severity}: {p.field or '(file)'}: {p.message}" for p in self.problems]
         if self.valid:
             plan = f", optimal plan {self.optimal_actions} actions" if self.optimal_actions is not None else ""
-            lines.append(f"{self.spec}: valid ({len(self.warnings)} warnings{plan})")
+            lines.append(f"{self.spec}: valid ({counted(len(self.warnings), 'warning')}{plan})")
         else:
-            lines.append(f"{self.spec}: invalid ({len(self.errors)} errors, {len(self.warnings)} warnings)")
+            lines.append(f"{self.spec}: invalid ({counted(len(self.errors), 'error')}, "
+                         f"{counted(len(self.warnings), 'warning')})")
         return "\n".join(lines)
+
+
+def counted(n: int, noun: str) -> str:
+    """Return ``"1 error"``, ``"2 errors"``: a count with its noun in the right number.
+
+    Args:
+        n: The count.
+        noun: The singular noun.
+
+    Returns:
+        The phrase.
+    """
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 class _Box(NamedTuple):

@@ -85,6 +85,10 @@ def test_validate_reports_every_problem_with_its_field_and_exits_2(tmp_path: Pat
     assert any("error: robot.start:" in line for line in out)
     assert any("error: objects[2].position:" in line and "floats" in line for line in out)
     assert out[-1].endswith("invalid (2 errors, 0 warnings)")
+    data["robot"]["start"] = [1.5, 1.5]
+    spec.write_text(to_toml(data))
+    assert main(["scene", "validate", str(spec), "--no-plan"]) == 2
+    assert capsys.readouterr().out.splitlines()[-1].endswith("invalid (1 error, 0 warnings)")
 
 
 def test_validate_structural_problems_and_unreadable_files(tmp_path: Path,

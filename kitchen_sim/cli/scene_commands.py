@@ -98,7 +98,7 @@ def build_command(args: argparse.Namespace) -> int:
     """Compile a spec into a scene directory."""
     from kitchen_sim.compiler import compile_files, write_atomically
     from kitchen_sim.spec import load_spec
-    from kitchen_sim.validate import validate_file
+    from kitchen_sim.validate import counted, validate_file
 
     out = Path(args.out)
     if out.exists():
@@ -114,7 +114,7 @@ def build_command(args: argparse.Namespace) -> int:
         if not report.valid:
             first = report.errors[0]
             raise UsageError(f"{args.spec}: {first.field or '(file)'}: {first.message} "
-                             f"({len(report.errors)} errors; nothing built)")
+                             f"({counted(len(report.errors), 'error')}; nothing built)")
     spec = load_spec(args.spec)
     files = compile_files(spec, Path(args.spec).read_bytes())
     write_atomically(files, out, overwrite=True)
