@@ -535,7 +535,7 @@ class KitchenEnv(gymnasium.Env):
         return {
             "success": self._subgoal == len(self.task),
             "failed": not outcome.ok,
-            "fail_reason": outcome.reason,
+            "fail_reason": outcome.reason or None,  # null on success, as in episode files
             "action": _NAMES[a] if a is not None else None,
             "target": outcome.target,
             "subgoal_completed": completed,

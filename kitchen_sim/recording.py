@@ -252,7 +252,7 @@ def _step_record(action: Actions, obs: np.ndarray, reward: float, terminated: bo
         "action": action.name,
         "target": info["target"],
         "failed": bool(info["failed"]),
-        "fail_reason": info["fail_reason"] or None,
+        "fail_reason": info["fail_reason"],
         "reward": float(reward),
         "terminated": bool(terminated),
         "truncated": bool(truncated),

@@ -135,7 +135,8 @@ def test_reward_cases_follow_figure_1(plans):
     obs0, info0 = env.reset(seed=0)
     # A failed action: -1, and the state is unchanged.
     obs, reward, _, _, info = env.step(Actions.PickupObject)
-    assert reward == -1.0 and info["failed"] and info["fail_reason"]
+    assert reward == -1.0 and info["failed"] and isinstance(info["fail_reason"], str) and info["fail_reason"]
+    assert info0["fail_reason"] is None  # null when nothing failed, as episode files write it
     np.testing.assert_array_equal(obs, obs0)
     assert info["pose"] == info0["pose"]
     # Nothing of the goal's type visible: 0.
