@@ -1,18 +1,33 @@
-"""Regenerate the README's top-down kitchen pictures: python docs/make_maps.py."""
+"""Regenerate the README's pictures: python docs/make_maps.py.
+
+It draws each bundled kitchen's map with its optimal plan, and re-records the trained policy's
+fridge-apple episode (GIF and map) by replaying the actions that policy took.
+"""
 
 from __future__ import annotations
 
+import shutil
+import tempfile
 from pathlib import Path
 
+from agent.config import TUNED, TrainConfig
+from kitchen_sim.actions import Actions
+from kitchen_sim.env import KitchenEnv
 from kitchen_sim.kitchens import KITCHEN_NAMES
 from kitchen_sim.maps import draw_map
 from kitchen_sim.planner import plan
+from kitchen_sim.recording import planner_policy, record_episode
 from kitchen_sim.world import KitchenWorld
 
 OUT = Path(__file__).resolve().parent / "images"
 
+POLICY_ACTIONS = ("MoveRight",) * 7 + ("OpenObject", "MoveRight", "MoveAhead", "MoveAhead", "PickupObject")
+"""What the default run's (seed 0) greedy policy did on fridge-apple when `kitchen-sim evaluate`
+recorded it, as its GIF's captions show. Replaying them renders that GIF's frames pixel for pixel,
+so the pictures can be redrawn without training again."""
 
-def main() -> None:
+
+def draw_kitchens() -> None:
     """Draw every bundled kitchen with its optimal path."""
     for name in KITCHEN_NAMES:
         world = KitchenWorld(name)
@@ -22,6 +37,36 @@ def main() -> None:
         draw_map(world, OUT / f"{name}.png", optimal=result.poses, goal_types=goals, title=title)
         world.close()
         print(OUT / f"{name}.png")
+
+
+def record_policy_episode() -> None:
+    """Re-record the trained policy's fridge-apple episode in the env the run evaluated it in.
+
+    Raises:
+        RuntimeError: If the replay no longer ends as the policy's episode did (12 actions, success,
+            no fails), so the pictures would not show what the policy did.
+    """
+    config = TrainConfig(**TUNED)
+    env = KitchenEnv("fridge-apple", obs_mode=config.obs_mode, reward=config.reward, gamma=config.gamma)
+    with tempfile.TemporaryDirectory() as tmp:
+        try:
+            recorded = record_episode(env, planner_policy([Actions[a] for a in POLICY_ACTIONS]), tmp,
+                                      source={"kind": "policy"}, optimal=plan("fridge-apple").poses)
+        finally:
+            env.close()
+        summary = recorded["summary"]
+        if not summary["success"] or summary["actions"] != len(POLICY_ACTIONS) or summary["fails"]:
+            raise RuntimeError(f"fridge-apple: the policy's actions no longer replay as recorded: {summary}")
+        for source, target in ((recorded["video"], "fridge-apple-policy.gif"),
+                               (recorded["map"], "fridge-apple-policy-map.png")):
+            shutil.copyfile(source, OUT / target)
+            print(OUT / target)
+
+
+def main() -> None:
+    """Redraw every picture the README shows."""
+    draw_kitchens()
+    record_policy_episode()
 
 
 if __name__ == "__main__":

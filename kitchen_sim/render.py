@@ -40,6 +40,9 @@ MARGIN = 0.3
 """Metres of floor shown around the kitchen's outline in the top-down view."""
 HIDDEN = (-100.0, -100.0, -10.0)
 """Where the robot body waits while the top-down background is rendered without it."""
+END_HOLD = 2.0
+"""Seconds a video's last frame stays up: it shows how the episode ended ("task complete"), which
+at the ordinary frame rate flashes by before a looping GIF starts again."""
 
 
 def _rgb(image: object, width: int, height: int) -> np.ndarray:
@@ -214,16 +217,18 @@ class FrameRenderer:
         return caption(image, lines, alert=alert)
 
 
-def encode_gif(frames: Sequence[np.ndarray], fps: float = 4.0) -> bytes:
-    """Encode frames as a looping GIF.
+def encode_gif(frames: Sequence[np.ndarray], fps: float = 4.0, hold: float = END_HOLD) -> bytes:
+    """Encode frames as a looping GIF whose last frame stays up for ``hold`` seconds.
 
     Each frame gets its own 256-colour palette from Pillow's fast octree quantiser, without
     dithering: the flat-shaded renders need no dithering, and this is several times faster than
-    the default median-cut quantiser.
+    the default median-cut quantiser. The hold is the last frame's own duration, so the file has
+    one frame per state.
 
     Args:
         frames: Equal-sized (H, W, 3) uint8 frames.
         fps: Frames per second.
+        hold: Seconds the last frame is shown; one frame's time if that is longer.
 
     Returns:
         The GIF bytes.
@@ -235,27 +240,33 @@ def encode_gif(frames: Sequence[np.ndarray], fps: float = 4.0) -> bytes:
         raise ValueError("a video needs at least one frame")
     images = [Image.fromarray(np.ascontiguousarray(f)).quantize(256, method=Image.Quantize.FASTOCTREE,
                                                                 dither=Image.Dither.NONE) for f in frames]
+    step = round(1000 / fps)
+    durations = [step] * (len(images) - 1) + [max(step, round(1000 * hold))]
     buffer = io.BytesIO()
-    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:], duration=round(1000 / fps),
-                   loop=0)
+    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0)
     return buffer.getvalue()
 
 
 def write_video(path: str | os.PathLike[str], frames: Sequence[np.ndarray], *, fps: float = 4.0,
-                overwrite: bool = False) -> Path:
+                hold: float = END_HOLD, overwrite: bool = False) -> Path:
     """Write frames as a GIF, or as an MP4 when the optional ``video`` extra is installed.
+
+    Either way the last frame stays up for ``hold`` seconds. A GIF gives that frame a longer
+    duration; an MP4 has one frame rate, so it repeats the frame, and holds ``round(hold * fps) - 1``
+    more frames than it was given.
 
     Args:
         path: A ``.gif`` or ``.mp4`` file.
         frames: Equal-sized (H, W, 3) uint8 frames.
         fps: Frames per second.
+        hold: Seconds the last frame is shown; one frame's time if that is longer.
         overwrite: Whether an existing file may be replaced.
 
     Returns:
         The path written.
 
     Raises:
-        ValueError: For another extension, or MP4 without imageio-ffmpeg.
+        ValueError: For another extension, MP4 without imageio-ffmpeg, or no frames.
         FileExistsError: If the file exists and ``overwrite`` is false.
     """
     path = Path(path)
@@ -264,7 +275,9 @@ def write_video(path: str | os.PathLike[str], frames: Sequence[np.ndarray], *, f
     if not overwrite and path.exists():
         raise FileExistsError(f"{path} exists (pass --overwrite to replace it)")
     if suffix == ".gif":
-        return write_bytes_atomically(path, encode_gif(frames, fps))
+        return write_bytes_atomically(path, encode_gif(frames, fps, hold))
+    if not len(frames):
+        raise ValueError("a video needs at least one frame")
     import imageio.v2 as imageio
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -274,7 +287,7 @@ def write_video(path: str | os.PathLike[str], frames: Sequence[np.ndarray], *, f
         # H.264 wants even sides; macro_block_size=1 keeps odd-sized frames from being rescaled.
         with imageio.get_writer(tmp, format="FFMPEG", fps=fps, codec="libx264", macro_block_size=1,
                                 pixelformat="yuv420p") as writer:
-            for frame in frames:
+            for frame in [*frames, *[frames[-1]] * (max(1, round(hold * fps)) - 1)]:
                 writer.append_data(_even(frame))
         ordinary_mode(tmp)
         os.replace(tmp, path)

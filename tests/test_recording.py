@@ -294,16 +294,36 @@ def test_a_field_replaced_by_any_json_value_is_accepted_or_refused_cleanly(path:
         assert str(exc).startswith("edited.json: ")
 
 
-def test_mp4_has_one_frame_per_state(tmp_path: Path) -> None:
+def test_gif_holds_its_last_frame(tmp_path: Path) -> None:
+    from PIL import Image, ImageSequence
+
+    from kitchen_sim.render import write_video
+
+    frames = [np.full((270, 560, 3), 40 * k, np.uint8) for k in range(5)]
+    path = write_video(tmp_path / "a.gif", frames, fps=4.0)
+    with Image.open(path) as gif:
+        durations = [frame.info["duration"] for frame in ImageSequence.Iterator(gif)]
+    # The default hold is 2 s.
+    assert durations == [250, 250, 250, 250, 2000]
+    shorter = write_video(tmp_path / "b.gif", frames, fps=4.0, hold=0.1)
+    with Image.open(shorter) as gif:
+        # A hold shorter than a frame never shortens the last frame.
+        assert [frame.info["duration"] for frame in ImageSequence.Iterator(gif)] == [250] * 5
+
+
+def test_mp4_has_one_frame_per_state_and_holds_the_last_by_repeating_it(tmp_path: Path) -> None:
     pytest.importorskip("imageio_ffmpeg")
     import imageio.v2 as imageio
 
     from kitchen_sim.render import write_video
 
     frames = [np.full((270, 560, 3), 40 * k, np.uint8) for k in range(5)]
-    path = write_video(tmp_path / "a.mp4", frames)
+    path = write_video(tmp_path / "a.mp4", frames, fps=4.0, hold=2.0)
     with imageio.get_reader(path) as reader:
-        assert sum(1 for _ in reader) == 5
+        levels = [float(frame.mean()) for frame in reader]
+    # 2 s at 4 fps is 8 showings of the last frame: the 5 states, then 7 repeats.
+    assert len(levels) == 5 + 7
+    assert np.allclose(levels, [0, 40, 80, 120] + [160] * 8, atol=3)
 
 
 def test_recording_is_byte_for_byte_reproducible() -> None:
