@@ -14,6 +14,7 @@ from pathlib import Path
 from agent import require_torch
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
 from kitchen_sim.cli import seed
+from kitchen_sim.files import check_writable
 from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene
 
 
@@ -112,9 +113,6 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
 
 def train_command(args: argparse.Namespace) -> int:
     """Train a new run, or resume one."""
-    require_torch("kitchen-sim train")
-    from agent.train import resume, train
-
     started = time.perf_counter()
     if args.resume is not None:
         names = ("kitchens", "protocol", "episodes", "seed", "obs_mode", "train_start", "until_optimal", "patience",
@@ -124,11 +122,19 @@ def train_command(args: argparse.Namespace) -> int:
         if given:
             raise ValueError(f"--resume takes the run's settings from its config.json; drop {', '.join(given)}")
         run_dir = Path(args.resume)
+        require_torch("kitchen-sim train")
+        from agent.train import resume
+
         doc = resume(run_dir, progress=not args.no_progress)
     else:
+        # Every argument and the output are checked before torch loads or any kitchen is planned.
         config = config_from_args(args)
         run_dir = Path(args.out) if args.out else Path("runs") / f"{config.protocol}-seed{config.seed}-" \
             f"{time.strftime('%Y%m%d-%H%M%S')}"
+        check_writable(run_dir, overwrite=True, directory=True)
+        require_torch("kitchen-sim train")
+        from agent.train import train
+
         doc = train(config, run_dir, progress=not args.no_progress)
     elapsed = time.perf_counter() - started
     training = {t["name"]: t for t in doc["training"]}

@@ -20,6 +20,8 @@ PROTOCOLS = ("per-kitchen", "multitask")
 OBS_MODES = ("paper", "goal")
 START_MODES = ("fixed", "random", "alternate")
 REWARD_MODES = ("paper", "potential")
+MAX_EPISODES = 1_000_000
+"""The most episodes per kitchen a run may ask for (a bound, so a typo is not a run of years)."""
 
 
 @dataclass(frozen=True)
@@ -164,6 +166,8 @@ class TrainConfig:
                      "checkpoint_interval", "n_step"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
+        if self.episodes > MAX_EPISODES:
+            raise ValueError(f"episodes: must be at most {MAX_EPISODES:,}, got {self.episodes:,}")
         for name in ("plateau", "plateau_lr_drops", "restarts", "step_cost"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must not be negative, got {getattr(self, name)}")
@@ -173,8 +177,11 @@ class TrainConfig:
             raise ValueError(f"learning_starts: must be at least batch_size ({self.batch_size})")
         if self.buffer_size < self.batch_size:
             raise ValueError(f"buffer_size: must be at least batch_size ({self.batch_size})")
-        if not 0 <= self.gamma <= 1 or not 0 < self.tau <= 1:
-            raise ValueError("gamma must lie in [0, 1] and tau in (0, 1]")
+        if not 0 < self.gamma <= 1:
+            # `KitchenEnv` refuses a zero discount; refused here, a run fails before it writes config.json.
+            raise ValueError(f"gamma: must lie in (0, 1], got {self.gamma}")
+        if not 0 < self.tau <= 1:
+            raise ValueError(f"tau: must lie in (0, 1], got {self.tau}")
 
     def to_json(self) -> dict[str, Any]:
         """Return the config as a JSON-serialisable dict (tuples become lists)."""

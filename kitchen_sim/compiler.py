@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from kitchen_sim.catalogue import CATALOGUE, FACING_YAW, Part, body_parts, door_part, surface_height
 from kitchen_sim.errors import SpecError
-from kitchen_sim.files import ordinary_mode
+from kitchen_sim.files import ordinary_mode, output_error
 from kitchen_sim.spec import GRID, FurnitureSpec, SceneSpec
 from kitchen_sim.vocabulary import TYPE_INFO
 
@@ -385,8 +385,11 @@ def write_atomically(files: dict[str, bytes], out_dir: str | Path, overwrite: bo
     out = Path(out_dir)
     if out.exists() and not overwrite:
         raise FileExistsError(f"{out} exists (pass overwrite to replace it)")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    except OSError as exc:
+        raise output_error(out, exc) from None
     try:
         ordinary_mode(tmp)
         for rel, data in files.items():
@@ -400,6 +403,9 @@ def write_atomically(files: dict[str, bytes], out_dir: str | Path, overwrite: bo
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(tmp, out)
+    except OSError as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise output_error(out, exc) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise

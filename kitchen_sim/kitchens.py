@@ -7,7 +7,7 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
-from kitchen_sim.errors import SpecError, UnknownKitchenError
+from kitchen_sim.errors import SceneError, SpecError, UnknownKitchenError
 from kitchen_sim.paths import assets_dir
 
 
@@ -107,7 +107,11 @@ def resolve_scene(kitchen: str | os.PathLike[str]) -> Path:
         digest = hashlib.sha256(b"".join(k.encode() + v for k, v in files.items())).hexdigest()[:20]
         out = _cache_root() / digest
         if not (out / "scene.json").is_file():
-            write_atomically(files, out)
+            try:
+                write_atomically(files, out)
+            except OSError:
+                raise SceneError(f"{_cache_root()}: the compiled-scene cache cannot be written there; "
+                                 "set XDG_CACHE_HOME to a writable directory") from None
         return out
     if path.is_dir() and (path / "scene.json").is_file():
         return path

@@ -37,3 +37,55 @@ def test_record_checks_every_output_before_it_records(tmp_path: Path, capsys: py
     errors = capsys.readouterr().err.strip().splitlines()
     assert len(errors) == 1 and message in errors[0], errors
     assert not (tmp_path / "ep.json").exists()
+
+
+L_SHAPED = str(Path(__file__).resolve().parents[1] / "examples" / "l_shaped_kitchen.toml")
+UNWRITABLE = "/proc/kitchen-sim-test"
+"""Looks writable to `os.access` even as root, yet nothing can be created there."""
+
+
+@pytest.mark.parametrize("argv", [
+    ["record", "--planner", "--kitchen", "grab-apple", "--out", f"{UNWRITABLE}.json"],
+    ["scene", "new", "mine", "--out", f"{UNWRITABLE}.toml"],
+    ["scene", "build", L_SHAPED, "--out", f"{UNWRITABLE}/scene"],
+    ["train", "--kitchens", "grab-apple", "--out", f"{UNWRITABLE}/run"],
+], ids=["record", "scene-new", "scene-build", "train"])
+def test_an_output_that_cannot_be_written_is_refused_first_naming_the_users_path(
+        capsys: pytest.CaptureFixture[str], argv: list[str]) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err  # nothing planned or recorded first ("planning ..." goes to stderr)
+    assert argv[-1] in lines[0] and "Errno" not in lines[0] and "/." not in lines[0], lines
+
+
+def test_an_unwritable_scene_cache_is_named_as_the_cache(monkeypatch: pytest.MonkeyPatch,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setenv("XDG_CACHE_HOME", UNWRITABLE)
+    assert main(["plan", L_SHAPED]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and UNWRITABLE in lines[0] and "compiled-scene cache" in lines[0], lines
+    assert "XDG_CACHE_HOME" in lines[0]
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--episodes", "-5"], "episodes: must be positive, got -5"),
+    (["--episodes", "99999999999999999999"], "episodes: must be at most 1,000,000"),
+    (["--kitchens", "moon-base"], "unknown kitchen 'moon-base'"),
+])
+def test_bad_training_arguments_are_refused_before_torch_or_planning(tmp_path: Path,
+                                                                     capsys: pytest.CaptureFixture[str],
+                                                                     argv: list[str], message: str) -> None:
+    assert main(["train", "--out", str(tmp_path / "run"), *argv]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0], lines
+    assert not (tmp_path / "run").exists()
+
+
+def test_a_zero_discount_is_refused_before_a_run_is_written(tmp_path: Path) -> None:
+    from agent.config import TrainConfig
+    from agent.train import train
+
+    with pytest.raises(ValueError, match=r"gamma: must lie in \(0, 1\], got 0"):
+        train(TrainConfig(kitchens=("grab-apple",), gamma=0.0), tmp_path / "run")
+    assert not (tmp_path / "run").exists()

@@ -97,6 +97,7 @@ def files_digest(files: Mapping[str, bytes]) -> str:
 def build_command(args: argparse.Namespace) -> int:
     """Compile a spec into a scene directory."""
     from kitchen_sim.compiler import compile_files, write_atomically
+    from kitchen_sim.files import check_writable
     from kitchen_sim.spec import load_spec
     from kitchen_sim.validate import counted, validate_file
 
@@ -107,6 +108,7 @@ def build_command(args: argparse.Namespace) -> int:
         # Replacing swaps the whole directory, so refuse anything that is not a scene we built.
         if not out.is_dir() or (any(out.iterdir()) and not (out / "scene.json").is_file()):
             raise UsageError(f"--out {out} is not a scene directory (no scene.json); refusing to replace it")
+    check_writable(out, overwrite=True, directory=True)
     if not args.no_check:
         report = validate_file(args.spec, plan=False)
         for problem in report.problems:
