@@ -13,9 +13,10 @@ from pathlib import Path
 
 from agent import require_torch
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
+from agent.rundir import kitchen_names, read_config
 from kitchen_sim.cli import seed
 from kitchen_sim.files import check_writable
-from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene
+from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene, spec_path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -138,10 +139,16 @@ def train_command(args: argparse.Namespace) -> int:
         doc = train(config, run_dir, progress=not args.no_progress)
     elapsed = time.perf_counter() - started
     training = {t["name"]: t for t in doc["training"]}
-    rows = [{**k, "episodes": training[k["name"]]["episodes"],
-             "episodes_to_optimal": training[k["name"]]["episodes_to_optimal"]} for k in doc["kitchens"]]
+    rows = [{**k, **{key: training[k["name"]][key] for key in ("episodes", "episodes_to_optimal", "stopped_by",
+                                                                "restarts")}} for k in doc["kitchens"]]
     result = {"run_dir": os.fspath(run_dir), "wall_clock_s": round(elapsed, 2), "kitchens": rows}
-    lines = [f"run: {run_dir}  ({elapsed:.1f} s)"] + [_row_text(r) + f"  episodes={r['episodes']}" for r in rows]
+    lines = [f"run: {run_dir}  ({elapsed:.1f} s)"]
+    for row in rows:
+        lines.append(_row_text(row) + f"  episodes={row['episodes']} stopped_by={row['stopped_by']} "
+                                      f"restarts={row['restarts']}")
+    config = read_config(run_dir)
+    scenes = dict(zip(kitchen_names(config), config.kitchens, strict=True))
+    lines += [hint for row in rows if (hint := _what_to_try(row, scenes[row["name"]], run_dir))]
     from kitchen_sim.cli import emit
 
     emit(args, result, "\n".join(lines))
@@ -158,6 +165,20 @@ def evaluate_command(args: argparse.Namespace) -> int:
     emit(args, doc, "\n".join(_row_text(r) for r in doc["kitchens"]))
     # A kitchen its policy does not complete is a negative verdict, not bad input (that is 2).
     return 0 if all(row["success"] for row in doc["kitchens"]) else 1
+
+
+def _what_to_try(row: dict, scene: str, run_dir: Path) -> str:
+    """A line for a kitchen its run did not solve optimally: what happened, and what to try next."""
+    name, episodes = row["name"], row["episodes"]
+    if not row["success"]:
+        spec = spec_path(scene) if scene in KITCHEN_NAMES else scene
+        return (f"{name}: the greedy policy never completed the task in {episodes} episodes "
+                f"({row['restarts']} restarts). Try another --seed or more --episodes; `kitchen-sim plan {scene}` "
+                f"shows the optimal actions and `kitchen-sim scene show {spec}` draws the kitchen.")
+    if row["actions"] != row["optimal_actions"] or row["fails"]:
+        return (f"{name}: completed in {row['actions']} actions against the optimal {row['optimal_actions']}. "
+                f"Try another --seed, or more --episodes; `kitchen-sim evaluate {run_dir}` records the episode.")
+    return ""
 
 
 def _row_text(row: dict) -> str:

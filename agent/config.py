@@ -119,6 +119,12 @@ class TrainConfig:
     attempt). The best policy is kept across attempts; each attempt has its own plateau window and
     ``episodes`` cap."""
 
+    restart_unsolved: float = 0.0
+    """Under ``until_optimal``, also restart (within ``restarts``) an attempt whose greedy policy has not
+    once completed every one of its kitchens after this share of its ``episodes``; 0 turns it off. A
+    network that never finds the goal early rarely finds it late: the run's remaining budget is better
+    spent on a fresh network with its own seed."""
+
     plateau_lr_drops: int = 0
     """How many times a plateau first multiplies the learning rate by ``plateau_lr_factor`` and trains on
     (reduce-on-plateau) before it ends the phase. 0: a plateau ends the phase at once."""
@@ -171,6 +177,8 @@ class TrainConfig:
         for name in ("plateau", "plateau_lr_drops", "restarts", "step_cost"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must not be negative, got {getattr(self, name)}")
+        if not 0 <= self.restart_unsolved < 1:
+            raise ValueError(f"restart_unsolved: must lie in [0, 1), got {self.restart_unsolved}")
         if not 0 < self.plateau_lr_factor < 1:
             raise ValueError(f"plateau_lr_factor: must lie in (0, 1), got {self.plateau_lr_factor}")
         if self.learning_starts < self.batch_size:
@@ -233,6 +241,7 @@ TUNED: dict[str, Any] = {
     "subgoal_starts": True,
     "eval_target": True,
     "restarts": 2,
+    "restart_unsolved": 0.25,
 }
 """The command line's defaults where they deviate from Algorithm 2 (`TrainConfig`'s own defaults).
 

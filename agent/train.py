@@ -162,8 +162,8 @@ class Trainer:
         if self.learner is None:
             self._fresh_phase(int(envs[group[0]].action_space.n))
         label = "multitask" if len(group) > 1 else self.names[group[0]]
-        bar = tqdm(total=config.episodes * len(group), initial=self.round * len(group), desc=label, file=sys.stderr,
-                   disable=not self.progress, dynamic_ncols=True, leave=True)
+        bar = tqdm(total=config.episodes * len(group), initial=self.round * len(group), desc=self._bar_label(label),
+                   file=sys.stderr, disable=not self.progress, dynamic_ncols=True, leave=True)
         clock = time.perf_counter()
         try:
             stop = False
@@ -173,14 +173,16 @@ class Trainer:
                 self.round += 1
                 if self.round % config.eval_interval == 0 or self.round == config.episodes:
                     stop = self._evaluate(group, envs, rows)
-                    if stop and self.kitchens[group[0]].stopped_by == "plateau" and self.attempt < config.restarts:
-                        # Stuck above the optimum: a fresh network (its own seed) gets to beat the best kept.
+                    if self._should_restart(group, stop):
+                        # Stuck above the optimum, or never once successful: a fresh network (its own
+                        # seed) gets to beat the best policy kept.
                         self.attempt += 1
                         for i in group:
                             self.kitchens[i].restarts = self.attempt
                         self._fresh_phase(self.learner.n_actions, keep_best=True)
                         # The new attempt has the whole episode budget again.
                         bar.total = bar.n + config.episodes * len(group)
+                        bar.set_description_str(self._bar_label(label), refresh=False)
                         stop = False
                 for row in rows:
                     metrics.write(",".join(str(row[f]) for f in METRIC_FIELDS) + "\n")
@@ -205,6 +207,26 @@ class Trainer:
         self.learner = None
         self.buffer = None
         self._save_state()
+
+    def _bar_label(self, label: str) -> str:
+        """The progress bar's label: the phase, and the attempt when restarts are allowed."""
+        restarts = self.config.restarts if self.config.until_optimal else 0
+        return f"{label} attempt {self.attempt + 1}/{restarts + 1}" if restarts else label
+
+    def _should_restart(self, group: list[int], stop: bool) -> bool:
+        """Whether the attempt that was just evaluated gives way to a fresh network.
+
+        It does, while restarts remain, when it stopped on a plateau above the optimum, or when its
+        greedy policy has not once completed every kitchen after ``restart_unsolved`` of its budget.
+        """
+        config = self.config
+        if not config.until_optimal or self.attempt >= config.restarts:
+            return False
+        if stop:
+            return self.kitchens[group[0]].stopped_by == "plateau"
+        never_solved = self.best is None or self.best[0] < len(group)
+        late = self.round >= config.restart_unsolved * config.episodes
+        return bool(config.restart_unsolved) and never_solved and late
 
     def _fresh_phase(self, n_actions: int, *, keep_best: bool = False) -> None:
         """Start the phase's network, buffer and schedule afresh; a restart keeps the saved policy's score."""

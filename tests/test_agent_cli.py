@@ -66,8 +66,13 @@ def test_bad_arguments_exit_2(capsys):
 
 def test_evaluate_exits_1_when_a_kitchen_is_not_completed(tmp_path):
     run = tmp_path / "run"
-    done = _run("train", "--kitchens", "lights-off", "--episodes", "1", "--out", str(run), "--no-progress")
+    done = _run("train", "--kitchens", "lights-off", "--episodes", "1", "--out", str(run))
     assert done.returncode == 0, done.stderr
+    # With no greedy success, each attempt restarts (the progress bar says which), and the last lines
+    # say how the run ended and what to try.
+    assert "lights-off attempt 1/3" in done.stderr and "lights-off attempt 3/3" in done.stderr
+    assert "FAILED" in done.stdout and "stopped_by=episodes restarts=2" in done.stdout
+    assert "never completed the task in 3 episodes" in done.stdout and "--seed" in done.stdout
     evaluated = _run("evaluate", str(run), "--no-episodes", "--json")
     rows = json.loads(evaluated.stdout)["kitchens"]
     assert not rows[0]["success"], "one episode of training does not reach the light switch"

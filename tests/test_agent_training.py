@@ -246,6 +246,36 @@ def test_a_restart_trains_a_fresh_network_after_a_plateau_and_keeps_the_best_pol
     assert doc["kitchens"][0]["success"]
 
 
+def test_a_restart_fires_when_no_greedy_policy_has_succeeded_after_a_share_of_the_budget(tmp_path):
+    # Ten episodes of 25 steps never reach the light switch, 15 actions away: after half of the
+    # budget the attempt gives way to a fresh network, which gets the whole budget again.
+    base = replace(TINY, kitchens=("lights-off",), episodes=10, until_optimal=True, restarts=1)
+    never = train(replace(base, restart_unsolved=0.0), tmp_path / "never")["training"][0]
+    assert never["restarts"] == 0 and never["episodes"] == 10 and never["goals"] == 0
+    restarted = train(replace(base, restart_unsolved=0.5), tmp_path / "restarted")
+    (training,) = restarted["training"]
+    assert training["restarts"] == 1 and training["episodes"] == 5 + 10
+    assert training["stopped_by"] == "episodes" and not restarted["kitchens"][0]["success"]
+    rows = (tmp_path / "restarted" / "metrics.csv").read_text().splitlines()[1:]
+    first = (tmp_path / "never" / "metrics.csv").read_text().splitlines()[1:]
+    assert rows[:5] == first[:5]  # the first attempt is the run without the rule, up to the restart
+    assert rows[5] != first[5] and rows[5].split(",")[1] == "6"
+
+
+def test_a_run_that_succeeds_early_is_not_restarted_for_being_unsolved(tmp_path):
+    from agent.config import TUNED
+
+    # Trained on past the threshold (no patience, no plateau): the rule must see the early success.
+    base = TrainConfig(**{**TUNED, "kitchens": ("grab-apple",), "episodes": 100, "until_optimal": True,
+                          "patience": 10_000, "plateau": 0, "restarts": 1})
+    plain = train(replace(base, restart_unsolved=0.0), tmp_path / "plain")
+    ruled = train(replace(base, restart_unsolved=0.5), tmp_path / "ruled")
+    first = next(int(r.split(",")[1]) for r in (tmp_path / "plain" / "metrics.csv").read_text().splitlines()[1:]
+                 if r.split(",")[-2] not in ("", "100"))
+    assert first < 50 and plain["kitchens"][0]["success"] and ruled["training"][0]["restarts"] == 0
+    assert (tmp_path / "plain" / "metrics.csv").read_bytes() == (tmp_path / "ruled" / "metrics.csv").read_bytes()
+
+
 def test_config_digest_ignores_fields_at_their_defaults_and_sees_every_change():
     config = replace(TINY, seed=5)
     doc = config.to_json()
