@@ -218,15 +218,27 @@ class TrainConfig:
         return cls(**doc)
 
     def digest(self) -> str:
-        """Return a short hash of the config, which checkpoints carry to detect a mismatched run.
+        """Return a short hash of every field, which checkpoints carry to detect a mismatched run.
 
-        Only the fields that differ from `TrainConfig`'s defaults are hashed, so a field added later
-        (whose default keeps the old behaviour) leaves the runs written before it loadable.
+        Every field is hashed, so a checkpoint stays tied to the values its run used whatever the
+        defaults become (``config.json`` stores every field too).
+        """
+        text = json.dumps(self.to_json(), sort_keys=True)
+        return hashlib.sha256(b"config-v2:" + text.encode()).hexdigest()[:16]
+
+    def legacy_digest(self) -> str:
+        """Return the hash that runs written before `digest` covered every field carry.
+
+        It hashed only the fields that differ from the defaults of this version, so it matches a run
+        of an older version only while the defaults it ran with are unchanged.
         """
         defaults = TrainConfig().to_json()
         changed = {key: value for key, value in self.to_json().items() if defaults.get(key) != value}
-        text = json.dumps(changed, sort_keys=True)
-        return hashlib.sha256(text.encode()).hexdigest()[:16]
+        return hashlib.sha256(json.dumps(changed, sort_keys=True).encode()).hexdigest()[:16]
+
+    def matches(self, digest: object) -> bool:
+        """Return whether a checkpoint's ``config_digest`` names this config (in either scheme)."""
+        return digest in (self.digest(), self.legacy_digest())
 
 
 TUNED: dict[str, Any] = {

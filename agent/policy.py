@@ -39,10 +39,12 @@ def load_network(run_dir: str | os.PathLike[str], kitchen: str) -> tuple[QNetwor
     path = policy_path(run_dir, config, kitchen)
     state, meta = load_checkpoint(path, kind=POLICY_KIND)
     expected = obs_size(config.obs_mode)
-    if meta.get("obs_dim") != expected or meta.get("config_digest") != config.digest():
+    if meta.get("obs_dim") != expected:
         raise CheckpointError(f"{path}: does not match {run_dir}/config.json (obs_dim {meta.get('obs_dim')}, "
-                              f"expected {expected}; config digest {meta.get('config_digest')}, "
-                              f"expected {config.digest()})")
+                              f"expected {expected})")
+    if not config.matches(meta.get("config_digest")):
+        raise CheckpointError(f"{path}: does not match {run_dir}/config.json (config digest "
+                              f"{meta.get('config_digest')}, expected {config.digest()})")
     network = QNetwork(meta["obs_dim"], meta["n_actions"], tuple(meta["hidden"]))
     try:
         network.load_state_dict(state["online"])

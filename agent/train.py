@@ -402,7 +402,7 @@ class Trainer:
         """
         path = self.run_dir / STATE
         state, meta = load_checkpoint(path, kind=STATE_KIND)
-        if meta.get("config_digest") != self.config.digest():
+        if not self.config.matches(meta.get("config_digest")):
             raise CheckpointError(f"{path}: was written by another config (digest {meta.get('config_digest')}, "
                                   f"{self.run_dir / CONFIG} has {self.config.digest()})")
         try:

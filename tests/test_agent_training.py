@@ -276,13 +276,26 @@ def test_a_run_that_succeeds_early_is_not_restarted_for_being_unsolved(tmp_path)
     assert (tmp_path / "plain" / "metrics.csv").read_bytes() == (tmp_path / "ruled" / "metrics.csv").read_bytes()
 
 
-def test_config_digest_ignores_fields_at_their_defaults_and_sees_every_change():
+def test_config_digest_covers_every_field_at_any_value():
     config = replace(TINY, seed=5)
-    doc = config.to_json()
-    del doc["restarts"]  # as in a config.json written before the field existed
-    assert TrainConfig.from_json(doc).digest() == config.digest()
-    assert replace(config, restarts=1).digest() != config.digest()
-    assert replace(config, seed=6).digest() != config.digest()
+    assert TrainConfig.from_json(config.to_json()).digest() == config.digest()
+    for name, value in (("restarts", 1), ("seed", 6), ("lr", 0.5), ("hidden", (8, 8)), ("seed", 0)):
+        assert replace(config, **{name: value}).digest() != config.digest(), name
+
+
+def test_a_checkpoint_of_the_older_digest_scheme_still_loads(tmp_path):
+    from agent.checkpoint import load_checkpoint, save_checkpoint
+    from agent.policy import load_policy
+    from agent.rundir import policy_path
+
+    train(TINY, tmp_path / "run")
+    path = policy_path(tmp_path / "run", TINY, "grab-apple")
+    state, meta = load_checkpoint(path, kind="policy")
+    save_checkpoint(path, state, {**meta, "config_digest": TINY.legacy_digest()})
+    assert load_policy(tmp_path / "run", "grab-apple") is not None
+    save_checkpoint(path, state, {**meta, "config_digest": replace(TINY, seed=9).digest()})
+    with pytest.raises(CheckpointError, match="config digest"):
+        load_policy(tmp_path / "run", "grab-apple")
 
 
 def test_a_plot_interrupted_while_drawn_keeps_the_one_it_had(tmp_path, monkeypatch):
