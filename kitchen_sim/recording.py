@@ -471,6 +471,9 @@ _HEADER_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "seed": (lambda v: v is None or (_is_int(v) and v >= 0), "a non-negative integer or null"),
     "start": (lambda v: isinstance(v, str) and v in ("fixed", "random"), "'fixed' or 'random'"),
     "max_steps": (lambda v: _is_int(v) and v > 0, "a positive integer"),
+    "task": (lambda v: isinstance(v, list) and bool(v) and all(
+        isinstance(g, list) and len(g) == 2 and all(isinstance(x, str) for x in g) for g in v),
+        "a non-empty list of [action, object type] pairs"),
     "source": (lambda v: isinstance(v, dict) and isinstance(v.get("kind"), str) and v["kind"] in SOURCE_KINDS,
                f"an object whose kind is one of {', '.join(SOURCE_KINDS)}"),
     "start_state": (lambda v: isinstance(v, dict), "an object"),
@@ -599,7 +602,8 @@ def episode_env(episode: dict[str, Any], where: str = "episode") -> KitchenEnv:
     from kitchen_sim.env import KitchenEnv
 
     try:
-        return KitchenEnv(scene, **config)
+        # The task the episode was recorded under, which may override the kitchen's own.
+        return KitchenEnv(scene, task=[tuple(goal) for goal in episode["task"]], **config)
     except KitchenSimError as exc:
         raise EpisodeError(f"{where}: kitchen {episode['kitchen']!r} cannot be loaded: {exc}") from None
     except (TypeError, ValueError) as exc:
@@ -765,22 +769,20 @@ def replay_file(path: str | os.PathLike[str], *, force: bool = False, policy: bo
 # -- maps and the evaluate hook ----------------------------------------------------------------------
 
 
-def optimal_poses(env_config: dict[str, Any]) -> tuple[Pose, ...]:
-    """Return the planner's optimal path for an env config, or nothing when it cannot plan there.
+def optimal_poses(episode: dict[str, Any]) -> tuple[Pose, ...]:
+    """Return the planner's optimal path for an episode's env and task, or nothing when it cannot plan there.
 
     Args:
-        env_config: The header's env config.
+        episode: The episode document.
 
     Returns:
         The poses, start first; empty for the ``goal`` target rule or an unsolvable kitchen.
     """
-    from kitchen_sim.env import KitchenEnv
     from kitchen_sim.planner import PlanningError, plan
 
-    if env_config.get("interaction_target") != "nearest":
+    if episode["env"].get("interaction_target") != "nearest":
         return ()
-    config = {k: v for k, v in env_config.items() if k in ENV_KEYS}
-    env = KitchenEnv(config.pop("scene"), **config)
+    env = episode_env(episode)
     try:
         return plan(env).poses
     except PlanningError:
@@ -797,7 +799,7 @@ def draw_episode_map(env: KitchenEnv, episode: dict[str, Any], out: str | os.Pat
         env: The env the episode ran in (drawn in its current state).
         episode: The episode document.
         out: The PNG file.
-        optimal: The optimal path; planned from the header's env config if None.
+        optimal: The optimal path; planned from the header's env config and task if None.
         overwrite: Whether an existing file may be replaced.
 
     Returns:
@@ -814,7 +816,7 @@ def draw_episode_map(env: KitchenEnv, episode: dict[str, Any], out: str | os.Pat
     path = [Pose(*s["pose"]) for s in states]
     failures = [Pose(*s["pose"]) for s in episode["steps"] if s["failed"]]
     if optimal is None:
-        optimal = optimal_poses(episode["env"])
+        optimal = optimal_poses(episode)
     summary = episode["summary"]
     source = episode["source"]["kind"]
     title = (f"{episode['kitchen']} ({source}): {'success' if summary['success'] else 'no success'}, "

@@ -337,3 +337,23 @@ def test_recording_is_byte_for_byte_reproducible() -> None:
                                        max_steps=30)))
         env.close()
     assert texts[0] == texts[1]
+
+
+def test_an_episode_with_a_task_override_replays_identically(tmp_path):
+    # The header always stored the task, but the replay env was built without it, and diverged at
+    # the pickup: the bowl is not the apple.
+    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.planner import plan
+    from kitchen_sim.recording import load_episode, optimal_poses, planner_policy, replay, run_episode, write_episode
+
+    env = KitchenEnv("grab-apple", task=[("PickupObject", "Bowl")])
+    result = plan(env)
+    episode = run_episode(env, planner_policy(result.actions), source={"kind": "planner",
+                                                                        "optimal_actions": result.length}, seed=0)
+    env.close()
+    assert episode["summary"]["success"] and episode["task"] == [["PickupObject", "Bowl"]]
+    path = write_episode(episode, tmp_path / "bowl.json")
+    report = replay(load_episode(path))
+    assert report["identical"], report["first_divergence"]
+    # The map's optimal path is the override's too: the plan ends where the bowl is picked up.
+    assert optimal_poses(load_episode(path)) == result.poses
