@@ -14,7 +14,7 @@ from pathlib import Path
 from agent import require_torch
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
 from agent.rundir import kitchen_names, read_config
-from kitchen_sim.cli import seed
+from kitchen_sim.cli import UsageError, seed
 from kitchen_sim.files import check_writable
 from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene, spec_path
 
@@ -31,16 +31,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="'all' (default), or comma-separated bundled names and/or scene spec paths")
     p.add_argument("--protocol", choices=PROTOCOLS, default=None, help="per-kitchen (default) or multitask")
     p.add_argument("--episodes", type=int, default=None,
-                   help=f"most episodes per kitchen, N (default {defaults.episodes})")
+                   help=f"most episodes per kitchen and attempt, N (default {defaults.episodes}); a restart "
+                        "starts a fresh attempt with the whole budget")
     p.add_argument("--seed", type=seed, default=None, help="run seed (default 0)")
     p.add_argument("--obs-mode", choices=OBS_MODES, default=None,
-                   help="observation vector (default goal; --paper: paper; multitask always uses goal)")
+                   help="observation vector (default goal; --paper: paper; multitask needs goal)")
     p.add_argument("--train-start", choices=START_MODES, default=None,
                    help="where training episodes start (default alternate random/fixed; --paper: fixed)")
     p.add_argument("--paper", action="store_true",
-                   help="Algorithm 2 unchanged: Figure 1's reward, fixed starts, lr 1e-4, eps decay 1000, "
-                        "1-step targets, patience 3, no plateau stop, no sub-goal starts "
-                        "(default: the tuned settings in docs/learner.md)")
+                   help="Algorithm 2's settings: Figure 1's reward, fixed starts, lr 1e-4, eps decay 1000, "
+                        "1-step targets, patience 3, no plateau stop, no restarts, no sub-goal starts; it still "
+                        "stops once optimal unless --no-until-optimal (default: the tuned settings in "
+                        "docs/learner.md)")
     p.add_argument("--until-optimal", dest="until_optimal", action="store_true", default=None,
                    help="stop a kitchen once its greedy policy is optimal PATIENCE evaluations in a row (default)")
     p.add_argument("--no-until-optimal", dest="until_optimal", action="store_false",
@@ -129,7 +131,10 @@ def train_command(args: argparse.Namespace) -> int:
         doc = resume(run_dir, progress=not args.no_progress)
     else:
         # Every argument and the output are checked before torch loads or any kitchen is planned.
-        config = config_from_args(args)
+        try:
+            config = config_from_args(args)
+        except ValueError as exc:
+            raise UsageError(_as_flag(str(exc))) from None
         run_dir = Path(args.out) if args.out else Path("runs") / f"{config.protocol}-seed{config.seed}-" \
             f"{time.strftime('%Y%m%d-%H%M%S')}"
         check_writable(run_dir, overwrite=True, directory=True)
@@ -165,6 +170,13 @@ def evaluate_command(args: argparse.Namespace) -> int:
     emit(args, doc, "\n".join(_row_text(r) for r in doc["kitchens"]))
     # A kitchen its policy does not complete is a negative verdict, not bad input (that is 2).
     return 0 if all(row["success"] for row in doc["kitchens"]) else 1
+
+
+def _as_flag(message: str) -> str:
+    """Name a config field's error by the ``train`` flag that set it, where one did (``--episodes: ...``)."""
+    field, sep, rest = message.partition(":")
+    flags = {"episodes", "seed", "patience", "plateau", "restarts", "obs_mode", "train_start", "kitchens"}
+    return f"--{field.replace('_', '-')}{sep}{rest}" if sep and field in flags else message
 
 
 def _what_to_try(row: dict, scene: str, run_dir: Path) -> str:

@@ -13,6 +13,7 @@ def _run(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "kitchen_sim", *args], capture_output=True, text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_train_then_evaluate_through_the_cli(tmp_path):
     run = tmp_path / "run"
     done = _run("train", "--kitchens", "grab-apple", "--episodes", "3", "--out", str(run), "--json")
@@ -40,6 +41,7 @@ def test_train_then_evaluate_through_the_cli(tmp_path):
     assert again.returncode == 2 and "--resume" in again.stderr
 
 
+@pytest.mark.slow
 def test_corrupt_checkpoint_exits_2_with_one_line(tmp_path):
     run = tmp_path / "run"
     done = _run("train", "--kitchens", "grab-apple", "--episodes", "1", "--out", str(run), "--no-progress")
@@ -64,6 +66,7 @@ def test_bad_arguments_exit_2(capsys):
     assert "/: not a training run (no config.json)" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_evaluate_exits_1_when_a_kitchen_is_not_completed(tmp_path):
     run = tmp_path / "run"
     done = _run("train", "--kitchens", "lights-off", "--episodes", "1", "--out", str(run))

@@ -182,6 +182,7 @@ def test_subgoal_starts_begin_some_episodes_at_the_second_subgoal(tmp_path, monk
     assert all(o.get("subgoal", 0) == 0 for o in seen if o.get("start") == "fixed")
 
 
+@pytest.mark.slow
 def test_a_plateau_first_lowers_the_learning_rate_then_ends_the_phase(tmp_path):
     from agent.config import TUNED
 
@@ -229,6 +230,7 @@ def test_multitask_run_interleaves_kitchens_into_one_policy_and_counts_its_clock
     assert [k["name"] for k in doc["kitchens"]] == ["grab-apple", "coffee-on"]
 
 
+@pytest.mark.slow
 def test_a_restart_trains_a_fresh_network_after_a_plateau_and_keeps_the_best_policy(tmp_path):
     from agent.config import TUNED
 
@@ -246,6 +248,7 @@ def test_a_restart_trains_a_fresh_network_after_a_plateau_and_keeps_the_best_pol
     assert doc["kitchens"][0]["success"]
 
 
+@pytest.mark.slow
 def test_a_restart_fires_when_no_greedy_policy_has_succeeded_after_a_share_of_the_budget(tmp_path):
     # Ten episodes of 25 steps never reach the light switch, 15 actions away: after half of the
     # budget the attempt gives way to a fresh network, which gets the whole budget again.
@@ -262,6 +265,7 @@ def test_a_restart_fires_when_no_greedy_policy_has_succeeded_after_a_share_of_th
     assert rows[5] != first[5] and rows[5].split(",")[1] == "6"
 
 
+@pytest.mark.slow
 def test_a_run_that_succeeds_early_is_not_restarted_for_being_unsolved(tmp_path):
     from agent.config import TUNED
 

@@ -69,8 +69,8 @@ def test_an_unwritable_scene_cache_is_named_as_the_cache(monkeypatch: pytest.Mon
 
 
 @pytest.mark.parametrize(("argv", "message"), [
-    (["--episodes", "-5"], "episodes: must be positive, got -5"),
-    (["--episodes", "99999999999999999999"], "episodes: must be at most 1,000,000"),
+    (["--episodes", "-5"], "--episodes: must be positive, got -5"),
+    (["--episodes", "99999999999999999999"], "--episodes: must be at most 1,000,000"),
     (["--kitchens", "moon-base"], "unknown kitchen 'moon-base'"),
 ])
 def test_bad_training_arguments_are_refused_before_torch_or_planning(tmp_path: Path,
@@ -89,3 +89,12 @@ def test_a_zero_discount_is_refused_before_a_run_is_written(tmp_path: Path) -> N
     with pytest.raises(ValueError, match=r"gamma: must lie in \(0, 1\], got 0"):
         train(TrainConfig(kitchens=("grab-apple",), gamma=0.0), tmp_path / "run")
     assert not (tmp_path / "run").exists()
+
+
+def test_the_planner_is_not_played_from_a_start_it_did_not_plan_from(tmp_path: Path,
+                                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "ep.json"
+    assert main(["record", "--planner", "--kitchen", "fridge-apple", "--start", "random", "--out", str(out)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "--start random" in lines[0], lines
+    assert not out.exists()

@@ -102,6 +102,8 @@ def record_command(args: argparse.Namespace) -> int:
         raise UsageError(f"--max-steps must be positive, got {args.max_steps}")
     if not args.out.lower().endswith(".json"):
         raise UsageError(f"{args.out}: --out must end in .json")
+    if args.planner and args.start != "fixed":
+        raise UsageError("--start random: the planner's plan starts from the kitchen's fixed start; drop it")
     _check_media(args.video, args.map)
     _check_outputs([args.out, args.video, args.map], args.overwrite)
     config: dict[str, Any] = {}
