@@ -122,7 +122,8 @@ def test_failed_build_leaves_nothing(tmp_path: Path, capsys: pytest.CaptureFixtu
     text = spec.read_text().replace('on = "counter-1"\ncenter = [0.4, 3.7]', 'on = "ghost"\ncenter = [0.4, 3.7]')
     spec.write_text(text)
     assert main(["scene", "build", str(spec), "--out", str(tmp_path / "out")]) == 2
-    assert "furniture[1].on" in capsys.readouterr().err
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and "furniture[1].on" in lines[0] and "nothing built" in lines[0], lines
     assert not (tmp_path / "out").exists()
     assert sorted(p.name for p in tmp_path.iterdir() if p.name != "cache") == ["my.toml"]
 

@@ -111,12 +111,13 @@ def build_command(args: argparse.Namespace) -> int:
     check_writable(out, overwrite=True, directory=True)
     if not args.no_check:
         report = validate_file(args.spec, plan=False)
-        for problem in report.problems:
-            print(f"{args.spec}: {problem.severity}: {problem.field or '(file)'}: {problem.message}", file=sys.stderr)
         if not report.valid:
-            first = report.errors[0]
-            raise UsageError(f"{args.spec}: {first.field or '(file)'}: {first.message} "
-                             f"({counted(len(report.errors), 'error')}; nothing built)")
+            first, more = report.errors[0], len(report.errors) - 1
+            others = f"; {counted(more, 'more error')}: `kitchen-sim scene validate {args.spec}` lists them" \
+                if more else ""
+            raise UsageError(f"{args.spec}: {first.field or '(file)'}: {first.message} (nothing built{others})")
+        for problem in report.warnings:
+            print(f"{args.spec}: warning: {problem.field or '(file)'}: {problem.message}", file=sys.stderr)
     spec = load_spec(args.spec)
     files = compile_files(spec, Path(args.spec).read_bytes())
     write_atomically(files, out, overwrite=True)
