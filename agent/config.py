@@ -24,6 +24,12 @@ MAX_EPISODES = 1_000_000
 """The most episodes per kitchen a run may ask for (a bound, so a typo is not a run of years)."""
 
 
+ADDED_LATER: dict[str, Any] = {"fast_update": False}
+"""Fields added after `TrainConfig.digest`'s scheme, each with the value a ``config.json`` written before
+it is read with. `digest` leaves a field out at that value, so the runs written before the field keep
+their digest and their checkpoints still load; any other value is hashed."""
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """Everything a training run depends on."""
@@ -82,6 +88,14 @@ class TrainConfig:
 
     hidden: tuple[int, ...] = (64, 64)
     """Hidden layer widths of the ReLU MLP."""
+
+    fast_update: bool = False
+    """Compute each update's gradients with the hand-written forward and backward pass of
+    `agent.learner.fast_gradients` instead of autograd: the same loss, target, Adam step and target
+    update (tested equal to the autograd update up to float summation order), in fewer and smaller
+    matrix products (its first layer skips the observation columns that are zero throughout the
+    replay buffer). Off: autograd plus ``torch.optim.Adam``, as CleanRL writes it. The two orders of
+    float summation give two different trajectories from one seed."""
 
     reward: str = "paper"
     """The env's reward: ``paper`` (Figure 1 exactly) or ``potential`` (Figure 1's goal terms as a
@@ -221,9 +235,14 @@ class TrainConfig:
         """Return a short hash of every field, which checkpoints carry to detect a mismatched run.
 
         Every field is hashed, so a checkpoint stays tied to the values its run used whatever the
-        defaults become (``config.json`` stores every field too).
+        defaults become (``config.json`` stores every field too); a field of `ADDED_LATER` is left out
+        at the value the runs written before it are read with.
         """
-        text = json.dumps(self.to_json(), sort_keys=True)
+        doc = self.to_json()
+        for name, before in ADDED_LATER.items():
+            if doc[name] == before:
+                del doc[name]
+        text = json.dumps(doc, sort_keys=True)
         return hashlib.sha256(b"config-v2:" + text.encode()).hexdigest()[:16]
 
     def legacy_digest(self) -> str:

@@ -12,7 +12,8 @@ from agent.train import KitchenProgress, Trainer
 from kitchen_sim.env import KitchenEnv
 
 
-def learner_steps_per_s(kitchen: str = "grab-apple", steps: int = 5000, seed: int = 0) -> float:
+def learner_steps_per_s(kitchen: str = "grab-apple", steps: int = 5000, seed: int = 0, *,
+                        fast_update: bool = False) -> float:
     """Train on one kitchen with the paper's hyper-parameters and return env steps per second.
 
     One gradient step per env step, on one thread; the first episode (cache and kernel warm-up) is
@@ -22,12 +23,14 @@ def learner_steps_per_s(kitchen: str = "grab-apple", steps: int = 5000, seed: in
         kitchen: A kitchen name or spec path.
         steps: Env steps to time.
         seed: Run seed.
+        fast_update: Time the opt-in hand-written update (`TrainConfig.fast_update`) instead of the
+            default autograd one.
 
     Returns:
         Env steps per second during training.
     """
     torch.set_num_threads(1)
-    config = TrainConfig(kitchens=(kitchen,), episodes=10**6, seed=seed)
+    config = TrainConfig(kitchens=(kitchen,), episodes=10**6, seed=seed, fast_update=fast_update)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(config, tmp)
         env = KitchenEnv(kitchen, obs_mode=config.obs_mode)

@@ -1,9 +1,11 @@
-"""Learner throughput: our Double-DQN against Stable-Baselines3's DQN, side by side in one run.
+"""Learner throughput: our Double-DQN, its default and its fast update, against Stable-Baselines3's DQN.
 
-Both train on the same KitchenSim kitchen with the paper's hyper-parameters: an MLP 64-64, batch 64,
+All three train on the same KitchenSim kitchen with the paper's hyper-parameters: an MLP 64-64, batch 64,
 replay 10,000, Adam lr 1e-4 (amsgrad), gamma 0.99, one gradient step per env step, a soft target update
-tau = 0.002 after every step, and learning from the 64th step. The figure is env steps per second
-while training, on one thread.
+tau = 0.002 after every step, and learning from the 64th step. "readable" is the default update
+(autograd and ``torch.optim.Adam``), "fast" the opt-in ``TrainConfig.fast_update`` (a hand-written
+forward and backward pass). The figure is env steps per second while training, on one thread; the
+three are measured in turn, ``--repeats`` times, in one process.
 
 Needs the optional extra: ``pip install -e .[bench]`` (stable-baselines3).
 
@@ -15,6 +17,8 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from collections.abc import Callable
+from functools import partial
 
 import gymnasium
 import torch
@@ -24,12 +28,18 @@ from agent.throughput import learner_steps_per_s
 from kitchen_sim.kitchens import BUNDLED
 
 
-def ours(kitchen: str, steps: int, seed: int) -> float:
-    return learner_steps_per_s(kitchen, steps, seed)
-
-
 def sb3(kitchen: str, steps: int, seed: int) -> float:
-    from stable_baselines3 import DQN
+    """Train Stable-Baselines3's DQN with the same hyper-parameters and return env steps per second.
+
+    Args:
+        kitchen: A bundled kitchen name.
+        steps: Env steps to time, after 200 untimed ones.
+        seed: SB3's seed.
+
+    Returns:
+        Env steps per second during training.
+    """
+    from stable_baselines3 import DQN  # the optional bench extra, needed only here
 
     env = gymnasium.make(BUNDLED[kitchen].env_id)
     model = DQN("MlpPolicy", env, learning_rate=1e-4, buffer_size=10_000, learning_starts=64, batch_size=64,
@@ -45,22 +55,28 @@ def sb3(kitchen: str, steps: int, seed: int) -> float:
 
 
 def main() -> None:
+    """Measure the three learners in turn and print their medians and ratios to SB3."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--kitchen", default="grab-apple", choices=kitchen_sim.KITCHEN_NAMES)
     parser.add_argument("--repeats", type=int, default=2, help="alternating measurements of each, median reported")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    figures: dict[str, list[float]] = {"ours (Double DQN)": [], "SB3 DQN": []}
+    learners: dict[str, Callable[[str, int, int], float]] = {
+        "ours, readable": learner_steps_per_s,
+        "ours, fast_update": partial(learner_steps_per_s, fast_update=True),
+        "SB3 DQN": sb3,
+    }
+    figures: dict[str, list[float]] = {name: [] for name in learners}
+    # Alternating the learners spreads any change in the machine's load over all three.
     for repeat in range(args.repeats):
-        figures["ours (Double DQN)"].append(ours(args.kitchen, args.steps, repeat))
-        figures["SB3 DQN"].append(sb3(args.kitchen, args.steps, repeat))
+        for name, measure in learners.items():
+            figures[name].append(measure(args.kitchen, args.steps, repeat))
     medians = {name: statistics.median(values) for name, values in figures.items()}
     print(f"kitchen {args.kitchen}, {args.steps} training steps x {args.repeats}, torch threads 1")
     for name, values in figures.items():
-        print(f"{name:<20} {medians[name]:>8,.0f} env steps/s  (runs: {', '.join(f'{v:,.0f}' for v in values)})")
-    ratio = medians["ours (Double DQN)"] / medians["SB3 DQN"]
-    print(f"ratio ours / SB3     {ratio:>8.2f}x")
+        print(f"{name:<18} {medians[name]:>7,.0f} env steps/s  {medians[name] / medians['SB3 DQN']:>5.2f}x SB3"
+              f"  (runs: {', '.join(f'{v:,.0f}' for v in values)})")
 
 
 if __name__ == "__main__":

@@ -75,11 +75,12 @@ def test_config_rejects_bad_values_naming_the_field(changes, field):
     assert type(config.seed) is int and TrainConfig.from_json(json.loads(json.dumps(config.to_json()))) == config
 
 
-def test_an_update_bootstraps_each_transition_with_gamma_to_its_horizon():
+@pytest.mark.parametrize("fast_update", [False, True])
+def test_an_update_bootstraps_each_transition_with_gamma_to_its_horizon(fast_update):
     from agent.learner import DoubleDQN
     from agent.replay_buffer import Batch
 
-    config = TrainConfig(n_step=3, gamma=0.9, hidden=(16,), seed=0)
+    config = TrainConfig(n_step=3, gamma=0.9, hidden=(16,), seed=0, fast_update=fast_update)
     learner = DoubleDQN(8, 4, config)
     torch.manual_seed(1)
     with torch.no_grad():
@@ -101,3 +102,13 @@ def test_an_update_bootstraps_each_transition_with_gamma_to_its_horizon():
     assert loss.item() == pytest.approx(td_loss(q_now, actions, torch.tensor(expected)).item(), rel=1e-6)
     one_step = [rewards[k].item() + (0.0 if terminated[k] else 0.9 * bootstrap[k].item()) for k in range(4)]
     assert td_loss(q_now, actions, torch.tensor(one_step)).item() != pytest.approx(loss.item(), rel=1e-3)
+
+
+def test_the_fast_update_field_keeps_the_digests_of_runs_written_before_it():
+    from agent.config import TUNED
+
+    # Digests of the commit before the field existed: their runs' checkpoints must still load.
+    assert TrainConfig().digest() == "418302664bf079a2"
+    assert TrainConfig(**TUNED).digest() == "ec58790215e4f90e"
+    assert TrainConfig(fast_update=True).digest() != TrainConfig().digest()
+    assert TrainConfig.from_json(TrainConfig(fast_update=True).to_json()).fast_update
