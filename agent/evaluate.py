@@ -12,7 +12,7 @@ import numpy as np
 from agent.policy import load_policy
 from agent.rundir import kitchen_names, policy_path, read_config
 from kitchen_sim.env import KitchenEnv
-from kitchen_sim.planner import plan
+from kitchen_sim.plan_store import run_plans
 
 
 class Rollout(NamedTuple):
@@ -78,9 +78,9 @@ def evaluate_run(run_dir: str | os.PathLike[str], *, episodes: bool = True) -> d
 
     config = read_config(run_dir)
     rows = []
-    for scene, name in zip(config.kitchens, kitchen_names(config), strict=True):
+    plans = run_plans(config.kitchens, run_dir)
+    for scene, name, optimal in zip(config.kitchens, kitchen_names(config), plans, strict=True):
         policy = load_policy(run_dir, name)
-        optimal = plan(scene)
         env = KitchenEnv(scene, obs_mode=config.obs_mode, reward=config.reward, gamma=config.gamma)
         try:
             if episodes:

@@ -38,7 +38,7 @@ from kitchen_sim.encoding import obs_size
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.errors import CheckpointError
 from kitchen_sim.files import write_text_atomically
-from kitchen_sim.planner import plan
+from kitchen_sim.plan_store import run_plans
 
 METRIC_FIELDS = ("kitchen", "episode", "return", "avg_return_100", "goals", "actions", "fails", "epsilon", "success",
                  "eval_actions", "eval_fails")
@@ -123,8 +123,8 @@ class Trainer:
         if (self.run_dir / CONFIG).exists():
             raise FileExistsError(f"{self.run_dir} already holds a run (use --resume {self.run_dir} to continue it)")
         # Planned first: a kitchen whose task cannot be done leaves no half-made run behind.
-        self.kitchens = [KitchenProgress(name, plan(scene).length)
-                         for name, scene in zip(self.names, self.config.kitchens, strict=True)]
+        self.kitchens = [KitchenProgress(name, optimal.length) for name, optimal in
+                         zip(self.names, run_plans(self.config.kitchens, self.run_dir), strict=True)]
         self.run_dir.mkdir(parents=True, exist_ok=True)
         write_text_atomically(self.run_dir / CONFIG, json.dumps(self.config.to_json(), indent=2) + "\n")
         write_text_atomically(self.run_dir / METRICS, ",".join(METRIC_FIELDS) + "\n")
@@ -473,8 +473,8 @@ def resume(run_dir: str | os.PathLike[str], *, progress: bool = False) -> dict[s
     trainer = Trainer(read_config(run_dir), run_dir, progress=progress)
     if not (Path(run_dir) / STATE).is_file() and (Path(run_dir) / METRICS).is_file():
         # Interrupted before the first checkpoint: nothing to restore, so start the run's work afresh.
-        trainer.kitchens = [KitchenProgress(name, plan(scene).length)
-                            for name, scene in zip(trainer.names, trainer.config.kitchens, strict=True)]
+        trainer.kitchens = [KitchenProgress(name, optimal.length) for name, optimal in
+                            zip(trainer.names, run_plans(trainer.config.kitchens, run_dir), strict=True)]
         trainer._truncate_metrics()
     else:
         trainer.load_state()

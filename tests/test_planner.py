@@ -7,6 +7,7 @@ import json
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -147,3 +148,138 @@ def test_shortest_path_takes_a_zero_bound_of_a_state_short_of_the_goal_as_one():
 
     actions, states, _ = shortest_path("S", successors, bounds.__getitem__, 100)
     assert states == ["S", "R", "M", "G"] and len(actions) == 3
+
+
+def test_shortest_path_breaks_ties_toward_the_deeper_state():
+    # S -> X1 -> X2 -> G under an exact bound, and five dead ends Y beside X1 of the same estimate.
+    # Preferring the deeper of equal estimates walks straight down X; first-come order would expand
+    # every Y before X2.
+    edges = {"S": ["X1", "Y1", "Y2", "Y3", "Y4", "Y5"], "X1": ["X2"], "X2": ["G"]}
+    bounds = {"S": 3, "X1": 2, "X2": 1, **{f"Y{k}": 2 for k in range(1, 6)}}
+
+    def successors(state):
+        for nxt in edges.get(state, []):
+            yield f"{state}->{nxt}", nxt, nxt == "G"
+
+    _, states, expanded = shortest_path("S", successors, bounds.__getitem__, 100)
+    assert states == ["S", "X1", "X2", "G"] and expanded == 3
+
+
+# -- the bound on multi-sub-goal tasks ---------------------------------------------------------------
+
+CARRY_REACH = 1.0
+"""Metres: a short reach keeps the carry-ahead kitchen's optimum, and its breadth-first search, small."""
+
+
+def carry_ahead_kitchen():
+    """A corridor: a cup by the start, a light switch on the far wall and a coffee machine beside it.
+
+    The task is switch off, pick up the cup, switch the machine on. Done in that order, the robot
+    walks the corridor three times; picking the cup up first, as a distractor, and carrying it to
+    the far end is shorter, so any bound that makes the cup's visit wait for the switch is too high.
+    """
+    from kitchen_sim.authoring import Kitchen
+
+    return (Kitchen("carry-ahead", "Switch off the light, take the cup, switch the coffee machine on.")
+            .room([(0, 0), (3.0, 0), (3.0, 1.5), (0, 1.5)])
+            .robot(start=(0.5, 0.5), heading=0)
+            .task("ToggleObjectOff", "LightSwitch")
+            .task("PickupObject", "Cup")
+            .task("ToggleObjectOn", "CoffeeMachine")
+            .counter(id="counter-west", center=(0.5, 1.2), size=(1.0, 0.6, 0.9), facing="south")
+            .counter(id="counter-east", center=(2.5, 1.2), size=(1.0, 0.6, 0.9), facing="south")
+            .coffee_machine(on="counter-east", id="coffee-machine", center=(2.5, 1.25), facing="south")
+            .light_switch(id="light-switch", wall=1, at=0.5, height=1.2)
+            .object("Cup", id="cup", on="counter-west"))
+
+
+@pytest.fixture(scope="module")
+def carry_spec(tmp_path_factory):
+    return carry_ahead_kitchen().save(tmp_path_factory.mktemp("carry") / "carry-ahead.toml")
+
+
+@pytest.fixture(scope="module")
+def carry_bfs(carry_spec):
+    """The carry-ahead kitchen's optimum by plain breadth-first search."""
+    return plan(KitchenEnv(carry_spec, reach_distance=CARRY_REACH), heuristic=False)
+
+
+COFFEE_TASKS = {
+    "toggle-pick-toggle": [("ToggleObjectOn", "CoffeeMachine"), ("PickupObject", "Cup"),
+                           ("ToggleObjectOff", "CoffeeMachine")],
+    "pick-toggle-drop": [("PickupObject", "Cup"), ("ToggleObjectOn", "CoffeeMachine"), ("DropHandObject", "Cup")],
+}
+
+
+def _bounds_along(env: KitchenEnv, actions) -> list[float]:
+    """The heuristic's bound at every state of an action sequence, start first, terminal excluded."""
+    from kitchen_sim.planner import _Searcher, _TaskBound
+
+    search = _Searcher(env)
+    bound = _TaskBound(env, search.snapshots)
+    key, found = env.state_key, []
+    for action in actions:
+        found.append(bound(key))
+        key, _, failed = search.step(key, action)
+        assert not failed
+    return found
+
+
+@pytest.mark.parametrize("task", COFFEE_TASKS)
+def test_astar_agrees_with_breadth_first_search_on_three_sub_goal_tasks(task):
+    bfs = plan(KitchenEnv("coffee-on", task=COFFEE_TASKS[task]), heuristic=False)
+    astar = plan(KitchenEnv("coffee-on", task=COFFEE_TASKS[task]))
+    assert astar.length == bfs.length
+    assert astar.expanded <= bfs.expanded
+    left = [bfs.length - t for t in range(bfs.length)]
+    assert all(b <= n for b, n in zip(_bounds_along(KitchenEnv("coffee-on", task=COFFEE_TASKS[task]), bfs.actions),
+                                      left, strict=True))
+
+
+def test_astar_agrees_with_breadth_first_search_when_carrying_an_object_ahead_pays(carry_spec, carry_bfs):
+    astar = plan(KitchenEnv(carry_spec, reach_distance=CARRY_REACH))
+    assert astar.length == carry_bfs.length
+    assert astar.expanded < carry_bfs.expanded / 10
+    # The bound never exceeds the actions left along the breadth-first optimum.
+    bounds = _bounds_along(KitchenEnv(carry_spec, reach_distance=CARRY_REACH), carry_bfs.actions)
+    assert all(b <= carry_bfs.length - t for t, b in enumerate(bounds)), bounds
+
+
+def test_the_carry_ahead_optimum_is_below_a_bound_that_keeps_the_sub_goal_order(carry_spec, carry_bfs):
+    """The kitchen exercises the rule that lets a movable object's visit come early."""
+    from kitchen_sim.planner import _pose_distances, _relaxed_goal_poses
+
+    env = KitchenEnv(carry_spec, reach_distance=CARRY_REACH)
+    env.reset()
+    goals = [_relaxed_goal_poses(env, g.object_type) for g in env.task]
+    distances = [_pose_distances(env, g) for g in goals]
+    in_order = distances[0][env.world.start_pose] + sum(
+        min(distances[m].get(p, math.inf) for p in goals[m - 1]) for m in (1, 2)) + len(env.task)
+    assert carry_bfs.length < in_order
+    # The optimum picks the cup up while the switch is still on.
+    env.reset()
+    for action in carry_bfs.actions:
+        _, _, _, _, info = env.step(action)
+        if info["target"] == "cup":
+            assert info["subgoal"] == 0
+            break
+    else:
+        pytest.fail("the optimum never picks up the cup before the switch is off")
+    env.close()
+
+
+def test_the_three_step_example_plans_with_the_walk_between_sub_goals_in_the_bound():
+    from kitchen_sim.planner import _pose_distances, _relaxed_goal_poses
+
+    spec = Path(__file__).resolve().parents[1] / "examples" / "t_shaped_three_step.toml"
+    result = plan(spec)
+    assert result.length == 23
+    # With only the walk to the current sub-goal in the bound, this ran out of 400,000 states.
+    assert result.expanded < 1_000
+    env = KitchenEnv(spec)
+    bounds = _bounds_along(env, result.actions)
+    assert all(b <= result.length - t for t, b in enumerate(bounds)), bounds
+    env.reset()
+    first_only = _pose_distances(env, _relaxed_goal_poses(env, "Fridge"))[env.world.start_pose] + len(env.task)
+    assert bounds[0] > first_only
+    env.close()

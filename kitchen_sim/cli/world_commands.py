@@ -35,17 +35,20 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def kitchens_command(args: argparse.Namespace) -> int:
     """List the bundled kitchens."""
-    from kitchen_sim.planner import plan
+    from kitchen_sim.plan_store import optimal_plan, stored_plan
     from kitchen_sim.world import KitchenWorld
 
     rows = []
     for name in KITCHEN_NAMES:
-        print(f"planning {name} ...", file=sys.stderr)
         world = KitchenWorld(name)
         cells = len(world.reachable_cells())
         world.close()
+        result = stored_plan(name)
+        if result is None:
+            print(f"planning {name} ...", file=sys.stderr)
+            result = optimal_plan(name)
         rows.append({"name": name, "id": BUNDLED[name].env_id, "task": BUNDLED[name].task,
-                     "reachable_cells": cells, "optimal_actions": plan(name).length})
+                     "reachable_cells": cells, "optimal_actions": result.length})
     text = "\n".join(f"{r['name']:<14} {r['id']:<28} cells={r['reachable_cells']:<4} optimal={r['optimal_actions']:<3}"
                      f" {r['task']}" for r in rows)
     emit(args, rows, text)
@@ -54,9 +57,9 @@ def kitchens_command(args: argparse.Namespace) -> int:
 
 def plan_command(args: argparse.Namespace) -> int:
     """Print the optimal plan of one kitchen."""
-    from kitchen_sim.planner import plan
+    from kitchen_sim.plan_store import optimal_plan
 
-    result = plan(args.kitchen)
+    result = optimal_plan(args.kitchen)
     doc = {"kitchen": display_name(args.kitchen), "actions": [a.name for a in result.actions],
            "length": result.length}
     emit(args, doc, f"{doc['kitchen']}: {result.length} actions\n" + "\n".join(doc["actions"]))
