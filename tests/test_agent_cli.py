@@ -16,7 +16,7 @@ def _run(*args: str) -> subprocess.CompletedProcess:
 @pytest.mark.slow
 def test_train_then_evaluate_through_the_cli(tmp_path):
     run = tmp_path / "run"
-    done = _run("train", "--kitchens", "grab-apple", "--episodes", "3", "--out", str(run), "--json")
+    done = _run("train", "--kitchens", "grab-apple", "--episodes", "3", "--restarts", "0", "--out", str(run), "--json")
     assert done.returncode == 0, done.stderr
     doc = json.loads(done.stdout)
     assert doc["kitchens"][0]["episodes"] == 3
