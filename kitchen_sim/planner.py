@@ -60,6 +60,7 @@ from kitchen_sim.bodies import GROUP_STATIC
 from kitchen_sim.bullet import pybullet
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.errors import KitchenSimError
+from kitchen_sim.kitchens import is_spec_path
 from kitchen_sim.sightlines import RAY_OVERSHOOT
 from kitchen_sim.visibility import HEADING_VECTORS
 from kitchen_sim.world import Pose
@@ -288,6 +289,12 @@ def plan(
     try:
         actions, keys, expanded = shortest_path(start, successors, bound, max_states)
     except PlanningError as exc:
+        scene = env.config["scene"]
+        if is_spec_path(scene):
+            # A spec loads with only its outline, task and start checked; a placement problem (furniture
+            # walling the goal off, an object inside a body) shows up here first.
+            hint = f"`kitchen-sim scene validate {scene}` checks the placements"
+            raise PlanningError(f"{scene}: {exc} ({hint})") from None
         raise PlanningError(f"{env.world.name}: {exc}") from None
     # The search ends on the step that reached the goal, so the env is left at the plan's end.
     return Plan(env.world.name, tuple(actions), tuple(KitchenEnv.unpack_key(k)[0] for k in keys), expanded)

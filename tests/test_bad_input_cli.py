@@ -98,3 +98,18 @@ def test_the_planner_is_not_played_from_a_start_it_did_not_plan_from(tmp_path: P
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "--start random" in lines[0], lines
     assert not out.exists()
+
+
+def test_a_spec_that_cannot_be_planned_points_to_scene_validate(tmp_path: Path,
+                                                                capsys: pytest.CaptureFixture[str]) -> None:
+    # A counter across the whole room walls the robot off from the apple: the spec loads (only its
+    # outline, task and start are checked then), and the planner is the first to find out.
+    assert main(["scene", "new", "walled", "--out", str(tmp_path / "walled.toml")]) == 0
+    spec = tmp_path / "walled.toml"
+    spec.write_text(spec.read_text().replace('[[furniture]]\nid = "table"', '[[furniture]]\nid = "wall"\n'
+                    'kind = "counter"\ncenter = [2.5, 2.6]\nsize = [5.0, 0.6, 0.9]\n\n[[furniture]]\nid = "table"'))
+    capsys.readouterr()
+    assert main(["plan", str(spec)]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"kitchen-sim: error: {spec}: the task cannot be completed")
+    assert f"kitchen-sim scene validate {spec}" in lines[0]
