@@ -16,10 +16,12 @@ from typing import Any
 
 import numpy as np
 
+from kitchen_sim.mdp import MAX_EPISODE_STEPS, OBS_MODES, REWARD_MODES, valid_gamma
+from kitchen_sim.mdp import START_MODES as ENV_START_MODES
+
 PROTOCOLS = ("per-kitchen", "multitask")
-OBS_MODES = ("paper", "goal")
-START_MODES = ("fixed", "random", "alternate")
-REWARD_MODES = ("paper", "potential")
+START_MODES = (*ENV_START_MODES, "alternate")
+"""Training starts: the env's, or ``alternate`` (random, then fixed, in turn)."""
 MAX_EPISODES = 1_000_000
 """The most episodes per kitchen a run may ask for (a bound, so a typo is not a run of years)."""
 
@@ -52,7 +54,7 @@ class TrainConfig:
     episodes: int = 2000
     """N: the most episodes per kitchen (multitask: per kitchen, so the run's cap is N x kitchens)."""
 
-    max_steps: int = 100
+    max_steps: int = MAX_EPISODE_STEPS
     """M: actions per episode before it is truncated (truncation still bootstraps)."""
 
     gamma: float = 0.99
@@ -199,7 +201,7 @@ class TrainConfig:
             raise ValueError(f"learning_starts: must be at least batch_size ({self.batch_size})")
         if self.buffer_size < self.batch_size:
             raise ValueError(f"buffer_size: must be at least batch_size ({self.batch_size})")
-        if not 0 < self.gamma <= 1:
+        if not valid_gamma(self.gamma):
             # `KitchenEnv` refuses a zero discount; refused here, a run fails before it writes config.json.
             raise ValueError(f"gamma: must lie in (0, 1], got {self.gamma}")
         if not 0 < self.tau <= 1:

@@ -10,9 +10,9 @@ import numpy as np
 
 from kitchen_sim.env import KitchenEnv
 from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
+from kitchen_sim.mdp import MAX_EPISODE_STEPS
 from kitchen_sim.world import QUERY_KINDS
 
-EPISODE_STEPS = 100
 ANCHORS = {
     "AI2-THOR (iTHOR), 1 process": "13-22",
     "MiniGrid, one core here": "7,000-10,700",
@@ -38,7 +38,7 @@ def steps_per_second(env: Any, actions: np.ndarray, seed: int, unwrapped: bool) 
     for a in actions:
         _, _, terminated, truncated, _ = env.step(int(a))
         steps_in_episode += 1
-        if terminated or truncated or (unwrapped and steps_in_episode == EPISODE_STEPS):
+        if terminated or truncated or (unwrapped and steps_in_episode == MAX_EPISODE_STEPS):
             env.reset()
             steps_in_episode = 0
     return len(actions) / (time.perf_counter() - start)

@@ -20,7 +20,8 @@ from typing import TYPE_CHECKING, Any
 from kitchen_sim.catalogue import CATALOGUE, FACING_YAW, Part, body_parts, door_part, surface_height
 from kitchen_sim.errors import SpecError
 from kitchen_sim.files import ordinary_mode, output_error
-from kitchen_sim.spec import GRID, FurnitureSpec, SceneSpec
+from kitchen_sim.mdp import GRID
+from kitchen_sim.spec import FurnitureSpec, SceneSpec
 from kitchen_sim.vocabulary import TYPE_INFO
 
 if TYPE_CHECKING:
@@ -30,6 +31,24 @@ MANIFEST = "scene.json"
 MANIFEST_VERSION = 1
 OPEN_ANGLE = math.pi / 2
 """How far an openable's door swings when opened, in radians."""
+SWING_STEPS = 10
+"""Door angles checked for contacts as a door swings, the last being where it stops."""
+
+
+def swing_angles(start: float, end: float) -> list[float]:
+    """Return the angles a door is checked at while it swings from ``start`` to ``end``.
+
+    The world checks them when a door opens or closes, and `scene validate` when it warns of a door
+    that cannot swing fully open, so both see the same swing.
+
+    Args:
+        start: The angle it swings from, radians.
+        end: The angle it swings to, radians.
+
+    Returns:
+        `SWING_STEPS` evenly spaced angles after ``start``, ending at ``end``.
+    """
+    return [start + (end - start) * k / SWING_STEPS for k in range(1, SWING_STEPS + 1)]
 OBJECT_MASS = 0.2
 FAUCET_SIZE = (0.06, 0.06, 0.25)
 

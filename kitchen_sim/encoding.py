@@ -13,6 +13,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 
 from kitchen_sim.actions import INTERACTION_ACTIONS, Actions
+from kitchen_sim.mdp import OBS_MODES
 from kitchen_sim.vocabulary import IDX_TO_PROPERTY, IDX_TO_TYPE, OBJECT_TYPES, PROPERTIES, TYPE_TO_IDX
 
 N_TYPES = len(OBJECT_TYPES)
@@ -23,7 +24,6 @@ PAPER_SIZE = N_TYPES * ROW + 3
 N_HEADINGS = 4
 GOAL_EXTRA = N_HEADINGS + N_TYPES + len(INTERACTION_ACTIONS) + N_TYPES
 GOAL_SIZE = PAPER_SIZE + GOAL_EXTRA
-OBS_MODES = ("paper", "goal")
 
 HEADING_OFFSET = PAPER_SIZE
 HELD_OFFSET = HEADING_OFFSET + N_HEADINGS

@@ -26,10 +26,10 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Rectangle
 
 from kitchen_sim.bullet import pybullet
+from kitchen_sim.mdp import GRID
 from kitchen_sim.visibility import HEADING_VECTORS
 from kitchen_sim.world import KitchenWorld, Pose
 
-GRID = 0.25
 """Metres per grid cell."""
 PLANNER_COLOUR = "#0072B2"
 """Okabe-Ito blue: the planner's optimal path."""

@@ -27,6 +27,7 @@ from kitchen_sim.actions import ACTIONS, Actions, to_action
 from kitchen_sim.errors import CheckpointError, EpisodeError, KitchenSimError, UnknownKitchenError
 from kitchen_sim.files import check_writable, write_text_atomically
 from kitchen_sim.kitchens import BUNDLED, display_name, is_spec_path, resolve_scene
+from kitchen_sim.mdp import MAX_EPISODE_STEPS
 
 if TYPE_CHECKING:
     from kitchen_sim.env import KitchenEnv
@@ -34,8 +35,6 @@ if TYPE_CHECKING:
 
 FORMAT = "kitchen_sim.episode"
 FORMAT_VERSION = 1
-MAX_STEPS = 100
-"""Actions after which an episode is truncated, as for the registered Gymnasium ids."""
 
 ENV_KEYS = ("scene", "obs_mode", "interaction_target", "fov", "visibility_distance", "reach_distance", "reward",
             "gamma")
@@ -145,7 +144,7 @@ class RunPolicy:
     checkpoint: Path
     scene: str
     env_config: dict[str, Any] = field(default_factory=dict)
-    max_steps: int = MAX_STEPS
+    max_steps: int = MAX_EPISODE_STEPS
 
 
 def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
@@ -297,7 +296,7 @@ def run_episode(
     source: dict[str, Any],
     seed: int | None = 0,
     start: str = "fixed",
-    max_steps: int = MAX_STEPS,
+    max_steps: int = MAX_EPISODE_STEPS,
     frames: list[np.ndarray] | None = None,
     top_down: bool = True,
 ) -> dict[str, Any]:
@@ -839,7 +838,7 @@ def record_episode(
     map_png: bool = True,
     optimal: Sequence[Pose] | None = None,
     stem: str | None = None,
-    max_steps: int = MAX_STEPS,
+    max_steps: int = MAX_EPISODE_STEPS,
     overwrite: bool = False,
 ) -> dict[str, Any]:
     """Record one episode into a directory: ``<stem>.json``, the video and the map.

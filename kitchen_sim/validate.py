@@ -28,11 +28,20 @@ from typing import Any, NamedTuple
 from kitchen_sim.actions import CAPABILITY as ACTION_CAPABILITY
 from kitchen_sim.bullet import pybullet
 from kitchen_sim.catalogue import CATALOGUE, surface_height
-from kitchen_sim.compiler import OPEN_ANGLE, compile_files, footprint, grid_point, wall_mount, write_atomically
+from kitchen_sim.compiler import (
+    OPEN_ANGLE,
+    compile_files,
+    footprint,
+    grid_point,
+    swing_angles,
+    wall_mount,
+    write_atomically,
+)
 from kitchen_sim.errors import SpecError
+from kitchen_sim.mdp import GRID
 from kitchen_sim.outline import point_in_outline
 from kitchen_sim.planner import DEFAULT_MAX_STATES
-from kitchen_sim.spec import GRID, FurnitureSpec, Problem, RobotSpec, SceneSpec, load_spec, spec_from_dict
+from kitchen_sim.spec import FurnitureSpec, Problem, RobotSpec, SceneSpec, load_spec, spec_from_dict
 from kitchen_sim.vocabulary import TYPE_INFO
 
 TOLERANCE = 0.001
@@ -659,8 +668,8 @@ def _check_doors(spec: SceneSpec, world: Any, label: Mapping[int, str]) -> list[
         obj = world.objects[f.id]
         start = pybullet.getJointState(obj.uid, obj.door_joint, physicsClientId=c)[0]
         blocked: set[str] = set()
-        for step in range(1, 10):
-            pybullet.resetJointState(obj.uid, obj.door_joint, OPEN_ANGLE * step / 9, physicsClientId=c)
+        for angle in swing_angles(0.0, OPEN_ANGLE):
+            pybullet.resetJointState(obj.uid, obj.door_joint, angle, physicsClientId=c)
             lo, hi = pybullet.getAABB(obj.uid, obj.door_joint, physicsClientId=c)
             for other, _ in pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ():
                 if other in (obj.uid, world.robot) or other not in label:

@@ -28,10 +28,11 @@ import numpy as np
 
 from kitchen_sim.bodies import DOOR_LINK, RAY_MASK, ROBOT_HOVER, load_scene
 from kitchen_sim.bullet import connect, pybullet
-from kitchen_sim.compiler import MANIFEST, OPEN_ANGLE, grid_point
+from kitchen_sim.compiler import MANIFEST, OPEN_ANGLE, grid_point, swing_angles
 from kitchen_sim.errors import SceneError
 from kitchen_sim.kitchens import resolve_scene
 from kitchen_sim.manifest import read_manifest
+from kitchen_sim.mdp import GRID
 from kitchen_sim.outline import point_in_outline
 from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
 from kitchen_sim.settling import PARK, BodyPose, SettlingClient, settle
@@ -45,8 +46,6 @@ DROP_AHEAD = 0.45
 """Metres in front of the robot's centre where a dropped object is released."""
 DROP_REGION = 0.5
 """Half-side in metres of the column around a release point that a drop can touch while it settles."""
-SWING_STEPS = 9
-"""Intermediate door angles checked when a door swings."""
 QUERY_KINDS = ("percept", "collision", "drop")
 """The kinds of PyBullet query that `KitchenWorld.queries` counts."""
 
@@ -199,7 +198,7 @@ class KitchenWorld:
         start = self.manifest["robot"]
         cell = grid_point(*start["start"])
         if cell is None:
-            raise SceneError(f"{self.scene_dir / MANIFEST}: robot.start {start['start']} is off the 0.25 m grid")
+            raise SceneError(f"{self.scene_dir / MANIFEST}: robot.start {start['start']} is off the {GRID} m grid")
         self.start_pose = Pose(cell[0], cell[1], (int(start["heading"]) // 90) % 4)
         self.pose = self.start_pose
         self.held: str | None = None
@@ -279,7 +278,7 @@ class KitchenWorld:
         Returns:
             (x, y) in metres.
         """
-        return (cell[0] * 0.25, cell[1] * 0.25)
+        return (cell[0] * GRID, cell[1] * GRID)
 
     def eye(self, pose: Pose) -> np.ndarray:
         """Return the camera position at a pose.
@@ -446,8 +445,8 @@ class KitchenWorld:
         xs = [p[0] for p in self.manifest["outline"]]
         ys = [p[1] for p in self.manifest["outline"]]
         # Bounded by the outline's box, so a start outside the room cannot flood forever.
-        lo_i, hi_i = math.floor(min(xs) / 0.25), math.ceil(max(xs) / 0.25)
-        lo_j, hi_j = math.floor(min(ys) / 0.25), math.ceil(max(ys) / 0.25)
+        lo_i, hi_i = math.floor(min(xs) / GRID), math.ceil(max(xs) / GRID)
+        lo_j, hi_j = math.floor(min(ys) / GRID), math.ceil(max(ys) / GRID)
         start = self.start_pose.cell
         inside = lo_i <= start[0] <= hi_i and lo_j <= start[1] <= hi_j
         seen = {start} if inside and not blocked(start) else set()
@@ -878,8 +877,7 @@ class KitchenWorld:
         c = self._client
         start, end = (0.0, OPEN_ANGLE) if open_ else (OPEN_ANGLE, 0.0)
         self._place_robot(self.pose.cell, self.pose.heading)
-        for k in range(1, SWING_STEPS + 2):
-            angle = start + (end - start) * k / (SWING_STEPS + 1)
+        for angle in swing_angles(start, end):
             pybullet.resetJointState(obj.uid, obj.door_joint, angle, physicsClientId=c)
             hits = self._contacts(obj.uid, obj.door_joint, set())
             if hits:

@@ -164,7 +164,10 @@ def test_a_short_ddqn_run_on_the_example_kitchen_reaches_success(tmp_path):
     from agent.train import train
 
     spec = Path(__file__).resolve().parents[1] / "examples" / "l_shaped_kitchen.toml"
-    config = TrainConfig(**{**TUNED, "kitchens": (str(spec),), "episodes": 300, "until_optimal": True, "seed": 0})
+    # Without restart_unsolved: with a 300-episode budget it restarts after 75 episodes without a
+    # success, twice here (272 episodes to optimal, against 179 in the first attempt left alone).
+    config = TrainConfig(**{**TUNED, "kitchens": (str(spec),), "episodes": 300, "until_optimal": True, "seed": 0,
+                            "restart_unsolved": 0.0})
     (row,) = train(config, tmp_path / "run")["kitchens"]
     assert row["success"] and row["fails"] == 0
     assert row["actions"] <= row["optimal_actions"] + 2

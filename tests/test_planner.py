@@ -95,7 +95,7 @@ def test_a_task_that_cannot_be_done_exits_2_with_one_line_and_writes_no_run(tmp_
     out = subprocess.run([sys.executable, "-m", "kitchen_sim", *args], capture_output=True, text=True)
     assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
     lines = [line for line in out.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1 and "pen: the task cannot be completed from the start pose" in lines[0]
+    assert len(lines) == 1 and f"{spec}: the task cannot be completed from the start pose" in lines[0], lines
     assert not run.exists()
 
 

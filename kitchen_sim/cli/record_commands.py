@@ -82,7 +82,7 @@ def _write_media(env: Any, episode: dict[str, Any], frames: list[Any] | None, ar
 def record_command(args: argparse.Namespace) -> int:
     """Record one episode."""
     from kitchen_sim.recording import (
-        MAX_STEPS,
+        MAX_EPISODE_STEPS,
         kitchen_env,
         load_run_policy,
         planner_policy,
@@ -97,7 +97,7 @@ def record_command(args: argparse.Namespace) -> int:
         raise UsageError("record: give exactly one of RUN_DIR, --planner or --random")
     args.max_steps_given = args.max_steps is not None
     if args.max_steps is None:
-        args.max_steps = MAX_STEPS
+        args.max_steps = MAX_EPISODE_STEPS
     if args.max_steps <= 0:
         raise UsageError(f"--max-steps must be positive, got {args.max_steps}")
     if not args.out.lower().endswith(".json"):
