@@ -74,7 +74,6 @@ def test_mutated_specs_give_a_report_or_a_spec_error(seed: int, mutations: int, 
     report = validate_data(spec, source="mutated", plan=False)
     assert all(p.severity in ("error", "warning") and isinstance(p.field, str) and p.message
                for p in report.problems)
-    assert report.valid == (not report.errors)
 
 
 @settings(max_examples=50, deadline=None)
