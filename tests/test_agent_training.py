@@ -149,6 +149,7 @@ def test_n_step_transitions_sum_discounted_rewards_and_keep_their_horizon(tmp_pa
         assert n3["rewards"][i] == pytest.approx(sum(g**k * r[i + k] for k in range(h)), abs=1e-5)
 
 
+@pytest.mark.slow
 def test_plateau_stop_ends_a_solved_phase_that_stops_improving(tmp_path):
     from agent.config import TUNED
 

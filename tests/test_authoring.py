@@ -159,6 +159,7 @@ def test_example_is_l_shaped_and_its_switch_is_hidden_behind_the_fridge() -> Non
         world.close()
 
 
+@pytest.mark.slow
 def test_a_short_ddqn_run_on_the_example_kitchen_reaches_success(tmp_path):
     from agent.config import TUNED, TrainConfig
     from agent.train import train

@@ -247,6 +247,7 @@ def _holding(state: dict, oid: str, pose: Pose) -> dict:
     return state
 
 
+@pytest.mark.slow
 def test_a_drop_lands_alike_whatever_the_world_went_through(world_factory):
     # Bullet's solver used to stop on the residual of every constraint in the world, so where a
     # dropped object landed depended, rarely and in the last digits, on the drops before it; with
@@ -318,6 +319,7 @@ def test_drops_beside_open_doors_land_as_in_a_fresh_world(world_factory):
     assert world._settlers[True].drops == 4 and False not in world._settlers
 
 
+@pytest.mark.slow
 def test_drops_away_from_the_doors_land_as_they_would_beside_the_doors(world_factory, monkeypatch):
     # Such drops settle in a second client without the openable bodies; it must change no bit.
     split = world_factory("fridge-apple", cache=False)
