@@ -18,6 +18,7 @@ from kitchen_sim.world import KitchenWorld, Outcome, Pose
 
 TARGET_RULES = ("nearest", "goal")
 REWARD_MODES = ("paper", "potential")
+START_MODES = ("fixed", "random")
 POSITION_BOUND = 100.0
 """Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
 STATE_VERSION = 1
@@ -124,8 +125,10 @@ class KitchenEnv(gymnasium.Env):
     ## Starting State
     The kitchen's start pose from its spec, with every object as the spec places it. ``reset`` with
     ``options={"start": "random"}`` starts from a random reachable cell and heading instead, drawn
-    from the seeded generator. ``options={"subgoal": k}`` starts at sub-goal ``k`` with the earlier
-    sub-goals already done (each by its own action, e.g. the fridge door opened), for curricula.
+    from the seeded generator; ``start="random"`` at construction makes that the default of every
+    ``reset`` without a ``start`` option (for learners such as SB3 that never pass options).
+    ``options={"subgoal": k}`` starts at sub-goal ``k`` with the earlier sub-goals already done (each
+    by its own action, e.g. the fridge door opened), for curricula.
 
     ## Episode End
     Termination when the last sub-goal is completed. Truncation after 100 actions, through
@@ -136,7 +139,8 @@ class KitchenEnv(gymnasium.Env):
     ``interaction_target`` (``nearest`` | ``goal``), ``fov`` (degrees, 90), ``visibility_distance``
     (m, 2.0), ``reach_distance`` (m, 1.5, at least 1), ``cache`` (True), ``task`` (a list of (action, type)
     pairs overriding the spec's task), ``reward`` (``paper`` | ``potential``), ``gamma`` (0.99, for
-    the potential), ``render_mode`` (None | ``rgb_array``).
+    the potential), ``start`` (``fixed`` | ``random``, the default start of ``reset``), ``render_mode``
+    (None | ``rgb_array``).
 
     ## Version History
     * v0: initial release.
@@ -157,8 +161,12 @@ class KitchenEnv(gymnasium.Env):
         task: list[tuple[str, str]] | None = None,
         reward: str = "paper",
         gamma: float = 0.99,
+        start: str = "fixed",
         render_mode: str | None = None,
     ) -> None:
+        if start not in START_MODES:
+            raise ValueError(f"Unknown start: {start!r} (expected one of {START_MODES})")
+        self.start = start
         if reward not in REWARD_MODES:
             raise ValueError(f"Unknown reward: {reward!r} (expected one of {REWARD_MODES})")
         if not 0 < gamma <= 1:
@@ -184,7 +192,7 @@ class KitchenEnv(gymnasium.Env):
         self.render_mode = render_mode
         self.config = {"scene": str(scene), "obs_mode": obs_mode, "interaction_target": interaction_target,
                        "fov": fov, "visibility_distance": visibility_distance, "reach_distance": reach_distance,
-                       "reward": reward, "gamma": gamma}
+                       "reward": reward, "gamma": gamma, "start": start}
         raw_task = task if task is not None else [(g["action"], g["object"]) for g in self.world.manifest["task"]]
         self._task: tuple[SubGoal, ...] = tuple(SubGoal(to_action(a), t) for a, t in raw_task)
         if not self.task:
@@ -323,15 +331,16 @@ class KitchenEnv(gymnasium.Env):
 
         Args:
             seed: Seeds the generator behind random starts and the ``goal`` target rule.
-            options: ``{"start": "fixed" | "random", "subgoal": k}``; ``subgoal`` (default 0) starts
-                at sub-goal ``k`` with the effects of sub-goals ``0..k-1`` applied (a training curriculum).
+            options: ``{"start": "fixed" | "random", "subgoal": k}``; ``start`` defaults to the
+                constructor's ``start``; ``subgoal`` (default 0) starts at sub-goal ``k`` with the
+                effects of sub-goals ``0..k-1`` applied (a training curriculum).
 
         Returns:
             The first observation and info.
         """
         super().reset(seed=seed)
-        start = (options or {}).get("start", "fixed")
-        if start not in ("fixed", "random"):
+        start = (options or {}).get("start", self.start)
+        if start not in START_MODES:
             raise ValueError(f"Unknown start option: {start!r} (expected 'fixed' or 'random')")
         subgoal = (options or {}).get("subgoal", 0)
         if not isinstance(subgoal, int) or isinstance(subgoal, bool) or not 0 <= subgoal < len(self.task):
