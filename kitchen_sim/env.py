@@ -13,12 +13,10 @@ from gymnasium import spaces
 
 from kitchen_sim.actions import ACTIONS, CAPABILITY, INTERACTION_ACTIONS, Actions, to_action
 from kitchen_sim.encoding import encode, obs_size
+from kitchen_sim.mdp import REWARD_MODES, START_MODES, TARGET_RULES, valid_gamma
 from kitchen_sim.visibility import HEADING_VECTORS, Percept
 from kitchen_sim.world import KitchenWorld, Outcome, Pose
 
-TARGET_RULES = ("nearest", "goal")
-REWARD_MODES = ("paper", "potential")
-START_MODES = ("fixed", "random")
 POSITION_BOUND = 100.0
 """Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
 STATE_VERSION = 1
@@ -169,7 +167,7 @@ class KitchenEnv(gymnasium.Env):
         self.start = start
         if reward not in REWARD_MODES:
             raise ValueError(f"Unknown reward: {reward!r} (expected one of {REWARD_MODES})")
-        if not 0 < gamma <= 1:
+        if not valid_gamma(gamma):
             raise ValueError(f"gamma must lie in (0, 1], got {gamma}")
         if reach_distance < MIN_REACH:
             # Figure 1 pays 0.5 for a reachable goal and 0.5 / distance for one only seen: a shorter
