@@ -13,15 +13,20 @@ import importlib.util
 
 from kitchen_sim.errors import TRAIN_EXTRA_HINT, MissingDependencyError
 
+TRAIN_EXTRA = {"torch": "PyTorch", "tqdm": "tqdm"}
+"""The ``train`` extra's packages, by import name, with the names the refusal gives them."""
 
-def require_torch(purpose: str) -> None:
-    """Refuse, in one line that says what to install, when PyTorch is missing.
+
+def require_train_extra(purpose: str) -> None:
+    """Refuse, in one line that says what to install, when a package of the ``train`` extra is missing.
 
     Args:
         purpose: What needs it, for the message (``"kitchen-sim train"``).
 
     Raises:
-        MissingDependencyError: If torch cannot be imported.
+        MissingDependencyError: If torch or tqdm cannot be imported.
     """
-    if importlib.util.find_spec("torch") is None:
-        raise MissingDependencyError(f"{purpose} needs PyTorch, which is not installed: {TRAIN_EXTRA_HINT}")
+    missing = [name for module, name in TRAIN_EXTRA.items() if importlib.util.find_spec(module) is None]
+    if missing:
+        raise MissingDependencyError(f"{purpose} needs {' and '.join(missing)}, which "
+                                     f"{'is' if len(missing) == 1 else 'are'} not installed: {TRAIN_EXTRA_HINT}")

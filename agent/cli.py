@@ -11,7 +11,7 @@ import os
 import time
 from pathlib import Path
 
-from agent import require_torch
+from agent import require_train_extra
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
 from agent.rundir import kitchen_names, read_config
 from kitchen_sim.cli import UsageError, seed
@@ -125,7 +125,7 @@ def train_command(args: argparse.Namespace) -> int:
         if given:
             raise ValueError(f"--resume takes the run's settings from its config.json; drop {', '.join(given)}")
         run_dir = Path(args.resume)
-        require_torch("kitchen-sim train")
+        require_train_extra("kitchen-sim train")
         from agent.train import resume
 
         doc = resume(run_dir, progress=not args.no_progress)
@@ -138,7 +138,7 @@ def train_command(args: argparse.Namespace) -> int:
         run_dir = Path(args.out) if args.out else Path("runs") / f"{config.protocol}-seed{config.seed}-" \
             f"{time.strftime('%Y%m%d-%H%M%S')}"
         check_writable(run_dir, overwrite=True, directory=True)
-        require_torch("kitchen-sim train")
+        require_train_extra("kitchen-sim train")
         from agent.train import train
 
         doc = train(config, run_dir, progress=not args.no_progress)
@@ -162,7 +162,7 @@ def train_command(args: argparse.Namespace) -> int:
 
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a run's saved policies greedily from each kitchen's fixed start."""
-    require_torch("kitchen-sim evaluate")
+    require_train_extra("kitchen-sim evaluate")
     from agent.evaluate import evaluate_run
     from kitchen_sim.cli import emit
 

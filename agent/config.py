@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from kitchen_sim.kitchens import display_name
 from kitchen_sim.mdp import MAX_EPISODE_STEPS, OBS_MODES, REWARD_MODES, valid_gamma
 from kitchen_sim.mdp import START_MODES as ENV_START_MODES
 
@@ -184,6 +185,10 @@ class TrainConfig:
             raise ValueError("kitchens: at least one kitchen is needed")
         if len(set(self.kitchens)) != len(self.kitchens):
             raise ValueError(f"kitchens: duplicate entries in {list(self.kitchens)}")
+        names = [display_name(k) for k in self.kitchens]
+        if len(set(names)) != len(names):
+            # Run files are named by a kitchen's short name: two of one name would share them.
+            raise ValueError(f"kitchens: two kitchens share a short name in {names}")
         for name in ("episodes", "max_steps", "batch_size", "buffer_size", "patience", "eval_interval",
                      "checkpoint_interval", "n_step"):
             if getattr(self, name) <= 0:

@@ -93,8 +93,6 @@ class Trainer:
         self.run_dir = Path(run_dir)
         self.progress = progress
         self.names = kitchen_names(config)
-        if len(set(self.names)) != len(self.names):
-            raise ValueError(f"kitchens: two kitchens share a short name in {self.names}")
         self.obs_dim = obs_size(config.obs_mode)
         if config.protocol == "multitask":
             self.phases = [list(range(len(self.names)))]

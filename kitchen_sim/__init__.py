@@ -24,12 +24,12 @@ from kitchen_sim.errors import (
     UnknownKitchenError,
 )
 from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
+from kitchen_sim.mdp import MAX_EPISODE_STEPS
 
 if TYPE_CHECKING:
     from kitchen_sim.env import KitchenEnv
 
 __version__ = "0.1.0"
-MAX_EPISODE_STEPS = 100
 
 SETTINGS: dict[str, dict[str, Any]] = {
     "": {},

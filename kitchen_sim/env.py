@@ -339,7 +339,7 @@ class KitchenEnv(gymnasium.Env):
         super().reset(seed=seed)
         start = (options or {}).get("start", self.start)
         if start not in START_MODES:
-            raise ValueError(f"Unknown start option: {start!r} (expected 'fixed' or 'random')")
+            raise ValueError(f"Unknown start option: {start!r} (expected one of {START_MODES})")
         subgoal = (options or {}).get("subgoal", 0)
         if not isinstance(subgoal, int) or isinstance(subgoal, bool) or not 0 <= subgoal < len(self.task):
             raise ValueError(f"subgoal option {subgoal!r} does not fit a task of {len(self.task)} sub-goals")

@@ -30,7 +30,6 @@ from kitchen_sim.mdp import GRID
 from kitchen_sim.visibility import HEADING_VECTORS
 from kitchen_sim.world import KitchenWorld, Pose
 
-"""Metres per grid cell."""
 PLANNER_COLOUR = "#0072B2"
 """Okabe-Ito blue: the planner's optimal path."""
 POLICY_COLOUR = "#E69F00"

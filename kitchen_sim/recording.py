@@ -27,7 +27,7 @@ from kitchen_sim.actions import ACTIONS, Actions, to_action
 from kitchen_sim.errors import CheckpointError, EpisodeError, KitchenSimError, UnknownKitchenError
 from kitchen_sim.files import check_writable, write_text_atomically
 from kitchen_sim.kitchens import BUNDLED, display_name, is_spec_path, resolve_scene
-from kitchen_sim.mdp import MAX_EPISODE_STEPS
+from kitchen_sim.mdp import MAX_EPISODE_STEPS, START_MODES
 
 if TYPE_CHECKING:
     from kitchen_sim.env import KitchenEnv
@@ -164,11 +164,11 @@ def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
         CheckpointError: If the kitchen is not in the run or its checkpoint is bad.
     """
     try:
-        from agent import require_torch
+        from agent import require_train_extra
     except ModuleNotFoundError as exc:
         raise KitchenSimError(f"{run_dir}: recording a trained policy needs the learner package 'agent' "
                               f"({exc.name} is missing)") from None
-    require_torch(f"{run_dir}: recording a trained policy")
+    require_train_extra(f"{run_dir}: recording a trained policy")
     from agent.policy import load_policy
     from agent.rundir import kitchen_names, policy_path, read_config
     config = read_config(run_dir)
@@ -468,7 +468,7 @@ _HEADER_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "scene_sha256": (lambda v: isinstance(v, str) and len(v) == 64, "a 64-digit hex digest"),
     "env": (lambda v: isinstance(v, dict) and set(v) == set(ENV_KEYS), f"an object with keys {', '.join(ENV_KEYS)}"),
     "seed": (lambda v: v is None or (_is_int(v) and v >= 0), "a non-negative integer or null"),
-    "start": (lambda v: isinstance(v, str) and v in ("fixed", "random"), "'fixed' or 'random'"),
+    "start": (lambda v: isinstance(v, str) and v in START_MODES, " or ".join(repr(m) for m in START_MODES)),
     "max_steps": (lambda v: _is_int(v) and v > 0, "a positive integer"),
     "task": (lambda v: isinstance(v, list) and bool(v) and all(
         isinstance(g, list) and len(g) == 2 and all(isinstance(x, str) for x in g) for g in v),

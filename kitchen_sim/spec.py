@@ -20,8 +20,6 @@ from kitchen_sim.catalogue import CATALOGUE, FACINGS
 from kitchen_sim.errors import SpecError
 from kitchen_sim.vocabulary import OBJECT_TYPES, PROPERTIES
 
-"""Grid step in metres; robot start poses must lie on it."""
-
 SPEC_VERSION = 1
 """The spec format version this code reads."""
 

@@ -73,11 +73,19 @@ def test_an_unwritable_scene_cache_is_named_as_the_cache(monkeypatch: pytest.Mon
     (["--episodes", "99999999999999999999"], "--episodes: must be at most 1,000,000"),
     (["--kitchens", "moon-base"], "unknown kitchen 'moon-base'"),
 ])
-def test_bad_training_arguments_are_refused_before_torch_or_planning(tmp_path: Path,
-                                                                     capsys: pytest.CaptureFixture[str],
-                                                                     argv: list[str], message: str) -> None:
-    assert main(["train", "--out", str(tmp_path / "run"), *argv]) == 2
-    lines = capsys.readouterr().err.strip().splitlines()
+def test_bad_training_arguments_are_refused_before_torch_or_planning(tmp_path: Path, argv: list[str],
+                                                                     message: str) -> None:
+    import json
+    import subprocess
+    import sys
+
+    code = ("import json, sys\nfrom kitchen_sim.cli import main\n"
+            f"code = main({['train', '--out', str(tmp_path / 'run'), *argv]!r})\n"
+            "print(json.dumps([code, sorted(m for m in ('torch', 'agent.train', 'kitchen_sim.planner') "
+            "if m in sys.modules)]))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert json.loads(done.stdout) == [2, []], done.stderr  # nothing heavy was loaded to find out
+    lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], lines
     assert not (tmp_path / "run").exists()
 

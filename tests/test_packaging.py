@@ -50,22 +50,27 @@ def test_the_simulator_needs_no_torch_and_training_is_the_train_extra():
     assert any(dep.startswith("torch") for dep in project["optional-dependencies"]["train"])
 
 
-_TORCH_BLOCKED = """
+_BLOCKER = """
 import sys
+BLOCKED = {blocked!r}
 class Blocker:
     def find_spec(self, name, path=None, target=None):
-        if name == "torch" or name.startswith("torch."):
-            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        if name.split(".")[0] in BLOCKED:
+            raise ModuleNotFoundError(f"No module named {{name!r}}", name=name)
 sys.meta_path.insert(0, Blocker())
 import importlib.util
-importlib.util.find_spec = (lambda real: lambda name, *a: None if name.split(".")[0] == "torch"
+importlib.util.find_spec = (lambda real: lambda name, *a: None if name.split(".")[0] in BLOCKED
                             else real(name, *a))(importlib.util.find_spec)
 """
 
 
+def _without(code: str, tmp_path: Path, blocked: tuple[str, ...] = ("torch",)) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", _BLOCKER.format(blocked=blocked) + code], capture_output=True,
+                          text=True, cwd=tmp_path, timeout=300)
+
+
 def _without_torch(code: str, tmp_path: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", _TORCH_BLOCKED + code], capture_output=True, text=True,
-                          cwd=tmp_path, timeout=300)
+    return _without(code, tmp_path)
 
 
 def test_kitchen_sim_imports_makes_and_steps_an_env_with_torch_absent(tmp_path):
@@ -95,3 +100,33 @@ raise SystemExit(main({argv!r}))
     assert len(lines) == 1 and "needs PyTorch" in lines[0] and "kitchen-sim[train]" in lines[0], done.stderr
     assert "download.pytorch.org/whl/cpu" in lines[0]
     assert not (tmp_path / "run").exists()
+
+
+def test_ci_runs_exactly_the_readmes_test_command():
+    readme = (ROOT / "README.md").read_text()
+    ci = (ROOT / ".ci" / "run").read_text().strip().splitlines()
+    assert f"```bash\n{ci[-1]}\n```" in readme, ci[-1]
+    assert "pip install \".[train]\" && kitchen-sim train" in readme
+
+
+def test_training_without_tqdm_says_what_to_install(tmp_path):
+    done = _without("""
+from kitchen_sim.cli import main
+raise SystemExit(main(["train", "--kitchens", "grab-apple", "--out", "run"]))
+""", tmp_path, blocked=("tqdm",))
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and "needs tqdm" in lines[0], done.stderr
+    assert "kitchen-sim[train]" in lines[0] and not (tmp_path / "run").exists()
+
+
+def test_bench_refuses_the_learner_before_it_times_the_env(tmp_path):
+    done = _without_torch("""
+import kitchen_sim.bench
+def timed(*args, **kwargs):
+    raise SystemExit(99)  # the env benchmark ran before the refusal
+kitchen_sim.bench.run_env_bench = timed
+from kitchen_sim.cli import main
+raise SystemExit(main(["bench", "--steps", "100", "--learner-steps", "10"]))
+""", tmp_path)
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and "needs PyTorch" in lines[0], done.stderr

@@ -191,7 +191,7 @@ def test_pickup_and_drop_round_trip(plans):
     env.close()
 
 
-def test_drop_fails_without_free_space(world_factory):
+def test_a_drop_fails_with_nothing_held_or_facing_a_wall_close_by(world_factory):
     world = world_factory("grab-apple")
     world.pose = Pose(8, 8, 0)
     world.pose = Pose(world.start_pose.i, world.start_pose.j, 0)

@@ -9,6 +9,7 @@ from typing import Any
 
 from kitchen_sim.cli import UsageError, emit, seed
 from kitchen_sim.files import check_writable
+from kitchen_sim.mdp import OBS_MODES, START_MODES, TARGET_RULES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,10 +29,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--map", help="also write a top-down map (.png) with the path taken and the optimal path")
     p.add_argument("--no-top-down", action="store_true", help="video frames without the top-down view beside")
     p.add_argument("--seed", type=seed, default=0, help="env seed, and the random policy's seed (default 0)")
-    p.add_argument("--start", choices=("fixed", "random"), default="fixed", help="start pose (default fixed)")
+    p.add_argument("--start", choices=START_MODES, default="fixed", help="start pose (default fixed)")
     p.add_argument("--max-steps", type=int, help="truncate after this many actions (default: the run's, or 100)")
-    p.add_argument("--obs-mode", choices=("paper", "goal"), help="observation mode (a run's own by default)")
-    p.add_argument("--interaction-target", choices=("nearest", "goal"), help="target rule (default nearest)")
+    p.add_argument("--obs-mode", choices=OBS_MODES, help="observation mode (a run's own by default)")
+    p.add_argument("--interaction-target", choices=TARGET_RULES, help="target rule (default nearest)")
     p.add_argument("--overwrite", action="store_true", help="replace existing output files")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.set_defaults(func=record_command)

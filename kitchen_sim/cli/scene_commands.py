@@ -108,7 +108,8 @@ def build_command(args: argparse.Namespace) -> int:
         # Replacing swaps the whole directory, so refuse anything that is not a scene we built.
         if not out.is_dir() or (any(out.iterdir()) and not (out / "scene.json").is_file()):
             raise UsageError(f"--out {out} is not a scene directory (no scene.json); refusing to replace it")
-    check_writable(out, overwrite=True, directory=True)
+    # The scene is written beside --out and renamed into place, so it is the parent that must take files.
+    check_writable(out.absolute().parent if out.exists() else out, overwrite=True, directory=True)
     if not args.no_check:
         report = validate_file(args.spec, plan=False)
         if not report.valid:

@@ -78,13 +78,15 @@ def bench_command(args: argparse.Namespace) -> int:
             print("kitchen-sim bench: torch is not installed, so the learner is not timed", file=sys.stderr)
     if args.learner_steps < 0:
         raise ValueError(f"--learner-steps must not be negative, got {args.learner_steps}")
+    if args.learner_steps:
+        # Refused before the env benchmark runs, not after it; imported here, so the simulator's
+        # commands never load torch.
+        from agent import require_train_extra
+
+        require_train_extra("kitchen-sim bench --learner-steps")
     doc = run_env_bench(steps=args.steps, seed=args.seed)
     lines = [f"{mode:<28} {fig['steps_per_s']:>10,.0f} steps/s" for mode, fig in doc["modes"].items()]
     if args.learner_steps:
-        # Imported here: the simulator's commands must not load torch.
-        from agent import require_torch
-
-        require_torch("kitchen-sim bench --learner-steps")
         from agent.throughput import learner_steps_per_s
 
         rate = learner_steps_per_s("grab-apple", args.learner_steps, args.seed)
