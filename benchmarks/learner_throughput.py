@@ -5,7 +5,8 @@ replay 10,000, Adam lr 1e-4 (amsgrad), gamma 0.99, one gradient step per env ste
 tau = 0.002 after every step, and learning from the 64th step. "readable" is the default update
 (autograd and ``torch.optim.Adam``), "fast" the opt-in ``TrainConfig.fast_update`` (a hand-written
 forward and backward pass). The figure is env steps per second while training, on one thread; the
-three are measured in turn, ``--repeats`` times, in one process.
+three are measured in turn, ``--repeats`` times, in one process. A ratio to SB3 is the median of the
+ratios within each repeat, so that a change in the machine's load between repeats cancels out.
 
 Needs the optional extra: ``pip install -e .[bench]`` (stable-baselines3).
 
@@ -72,10 +73,10 @@ def main() -> None:
     for repeat in range(args.repeats):
         for name, measure in learners.items():
             figures[name].append(measure(args.kitchen, args.steps, repeat))
-    medians = {name: statistics.median(values) for name, values in figures.items()}
     print(f"kitchen {args.kitchen}, {args.steps} training steps x {args.repeats}, torch threads 1")
     for name, values in figures.items():
-        print(f"{name:<18} {medians[name]:>7,.0f} env steps/s  {medians[name] / medians['SB3 DQN']:>5.2f}x SB3"
+        ratio = statistics.median(v / sb3_v for v, sb3_v in zip(values, figures["SB3 DQN"], strict=True))
+        print(f"{name:<18} {statistics.median(values):>7,.0f} env steps/s  {ratio:>5.2f}x SB3"
               f"  (runs: {', '.join(f'{v:,.0f}' for v in values)})")
 
 
