@@ -130,8 +130,8 @@ class DoubleDQN:
         self.target = QNetwork(obs_dim, n_actions, config.hidden)
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
-        # fused: one kernel updates every parameter; the per-tensor loop takes about three times as
-        # long for a network this small (0.16 against 0.52 ms a step, 64-64). The arithmetic is Adam's.
+        # fused: one kernel updates every parameter, where the per-tensor loop takes about three times
+        # as long for a network this small. The arithmetic is Adam's either way.
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, amsgrad=True, fused=FUSED_ADAM)
         self._online_params = list(self.online.parameters())
         self._target_params = list(self.target.parameters())

@@ -62,6 +62,7 @@ def test_readable_update_equals_the_double_dqn_step_written_out():
         rows = torch.arange(len(batch.actions))
         with torch.no_grad():
             best = online(batch.next_obs).argmax(1)
+            assert (best != target(batch.next_obs).argmax(1)).any()  # so plain DQN's max would differ
             bootstrap = target(batch.next_obs)[rows, best]
             y = batch.rewards + config.gamma ** batch.horizons * (1 - batch.terminated) * bootstrap
         loss = ((online(batch.obs)[rows, batch.actions] - y) ** 2).mean()
