@@ -69,12 +69,8 @@ def _without(code: str, tmp_path: Path, blocked: tuple[str, ...] = ("torch",)) -
                           text=True, cwd=tmp_path, timeout=300)
 
 
-def _without_torch(code: str, tmp_path: Path) -> subprocess.CompletedProcess:
-    return _without(code, tmp_path)
-
-
 def test_kitchen_sim_imports_makes_and_steps_an_env_with_torch_absent(tmp_path):
-    done = _without_torch("""
+    done = _without("""
 import gymnasium, kitchen_sim
 from kitchen_sim.cli import main
 env = gymnasium.make("KitchenSim/GrabApple-v0")
@@ -90,8 +86,8 @@ print("stepped")
 
 
 @pytest.mark.parametrize("argv", [["train", "--kitchens", "grab-apple", "--out", "run"], ["evaluate", "run"]])
-def test_the_learners_commands_say_what_to_install_without_torch(tmp_path, argv):
-    done = _without_torch(f"""
+def test_the_learners_commands_say_what_to_install_without(tmp_path, argv):
+    done = _without(f"""
 from kitchen_sim.cli import main
 raise SystemExit(main({argv!r}))
 """, tmp_path)
@@ -120,7 +116,7 @@ raise SystemExit(main(["train", "--kitchens", "grab-apple", "--out", "run"]))
 
 
 def test_bench_refuses_the_learner_before_it_times_the_env(tmp_path):
-    done = _without_torch("""
+    done = _without("""
 import kitchen_sim.bench
 def timed(*args, **kwargs):
     raise SystemExit(99)  # the env benchmark ran before the refusal
