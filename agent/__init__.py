@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import importlib.util
 
-from kitchen_sim.errors import TRAIN_EXTRA_HINT, MissingDependencyError
+from kitchen_sim.core.errors import TRAIN_EXTRA_HINT, MissingDependencyError
 
 TRAIN_EXTRA = {"torch": "PyTorch", "tqdm": "tqdm"}
 """The ``train`` extra's packages, by import name, with the names the refusal gives them."""

@@ -17,8 +17,8 @@ from typing import Any
 
 import torch
 
-from kitchen_sim.errors import CheckpointError
-from kitchen_sim.files import write_bytes_atomically
+from kitchen_sim.core.errors import CheckpointError
+from kitchen_sim.core.files import write_bytes_atomically
 
 FORMAT = "kitchen_sim.agent.checkpoint"
 VERSION = 1

@@ -1,7 +1,9 @@
-"""The learner's commands: ``kitchen-sim train`` and ``kitchen-sim evaluate``.
+"""The learner's part of ``kitchen-sim``: the ``train`` and ``evaluate`` commands, and run policies.
 
-Torch is imported inside the command functions, so ``kitchen_sim`` starts without the learner loaded,
-and without torch installed the commands say what to install.
+``kitchen_sim.cli`` finds this module through the ``kitchen_sim.cli`` entry point (see
+`kitchen_sim.cli.extensions`) and calls `register`, `load_run_policy` and `learner_timer`.
+Torch is imported inside these functions, so ``kitchen-sim`` starts without it, and without torch
+installed they say what to install.
 """
 
 from __future__ import annotations
@@ -9,14 +11,16 @@ from __future__ import annotations
 import argparse
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from agent import require_train_extra
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
 from agent.rundir import kitchen_names, read_config
 from kitchen_sim.cli import UsageError, seed
-from kitchen_sim.files import check_writable
-from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene, spec_path
+from kitchen_sim.core.files import check_writable
+from kitchen_sim.episodes.recording import RunPolicy
+from kitchen_sim.scenes import KITCHEN_NAMES, resolve_scene, spec_path
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -198,3 +202,33 @@ def _row_text(row: dict) -> str:
         ("success" if row["success"] else "FAILED")
     return (f"{row['name']:<14} {verdict:<8} actions={row['actions']:<4} fails={row['fails']:<3} "
             f"optimal={row['optimal_actions']}")
+
+
+def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
+    """Load a run's greedy policy for ``record RUN`` and ``replay --policy`` (see `agent.policy.load_run_policy`).
+
+    Args:
+        run_dir: The run directory.
+        kitchen: A kitchen of the run.
+
+    Returns:
+        The policy, its checkpoint and the run's env settings.
+    """
+    require_train_extra(f"{run_dir}: recording a trained policy")
+    # Imported here to defer torch.
+    from agent.policy import load_run_policy as load
+
+    return load(run_dir, kitchen)
+
+
+def learner_timer() -> Callable[[str, int, int], float]:
+    """Return the timer of Double-DQN training for ``kitchen-sim bench``, once torch is known to be there.
+
+    Returns:
+        `agent.throughput.learner_steps_per_s`: ``(kitchen, steps, seed) -> env steps per second``.
+    """
+    require_train_extra("kitchen-sim bench --learner-steps")
+    # Imported here to defer torch.
+    from agent.throughput import learner_steps_per_s
+
+    return learner_steps_per_s

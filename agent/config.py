@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from kitchen_sim.kitchens import display_name
-from kitchen_sim.mdp import MAX_EPISODE_STEPS, OBS_MODES, REWARD_MODES, valid_gamma
-from kitchen_sim.mdp import START_MODES as ENV_START_MODES
+from kitchen_sim.core.mdp import MAX_EPISODE_STEPS, OBS_MODES, REWARD_MODES, valid_gamma
+from kitchen_sim.core.mdp import START_MODES as ENV_START_MODES
+from kitchen_sim.scenes import display_name
 
 PROTOCOLS = ("per-kitchen", "multitask")
 START_MODES = (*ENV_START_MODES, "alternate")
@@ -102,7 +102,7 @@ class TrainConfig:
 
     reward: str = "paper"
     """The env's reward: ``paper`` (Figure 1 exactly) or ``potential`` (Figure 1's goal terms as a
-    potential, which keeps the shortest completion optimal; see `kitchen_sim.env.KitchenEnv`)."""
+    potential, which keeps the shortest completion optimal; see `kitchen_sim.env.kitchen_env.KitchenEnv`)."""
 
     train_start: str = "fixed"
     """Where training episodes start: ``fixed`` (the kitchen's start pose, as in the paper) or ``random``

@@ -11,8 +11,8 @@ import numpy as np
 
 from agent.policy import load_policy
 from agent.rundir import kitchen_names, policy_path, read_config
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.plan_store import run_plans
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.planner.store import run_plans
 
 
 class Rollout(NamedTuple):
@@ -74,7 +74,7 @@ def evaluate_run(run_dir: str | os.PathLike[str], *, episodes: bool = True) -> d
     Raises:
         CheckpointError: If a policy checkpoint is missing, corrupt or mismatched.
     """
-    from kitchen_sim.recording import policy_source, record_episode
+    from kitchen_sim.episodes.recording import policy_source, record_episode
 
     config = read_config(run_dir)
     rows = []

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from agent.rundir import EVAL, METRICS, PLOTS
-from kitchen_sim.files import write_bytes_atomically
+from kitchen_sim.core.files import write_bytes_atomically
 
 FIGURES = ("fig2_rewards.png", "fig3_goals.png", "fig4_actions.png", "fig5_test.png")
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -12,8 +13,10 @@ import torch
 from agent.checkpoint import load_checkpoint
 from agent.qnetwork import QNetwork
 from agent.rundir import kitchen_names, policy_path, read_config
-from kitchen_sim.encoding import obs_size
-from kitchen_sim.errors import CheckpointError
+from kitchen_sim.core.errors import CheckpointError
+from kitchen_sim.env.encoding import obs_size
+from kitchen_sim.episodes.recording import RunPolicy
+from kitchen_sim.scenes import BUNDLED
 
 POLICY_KIND = "policy"
 
@@ -74,3 +77,32 @@ def load_policy(run_dir: str | os.PathLike[str], kitchen: str) -> Callable[[np.n
         return int(network(torch.as_tensor(obs, dtype=torch.float32)).argmax())
 
     return policy
+
+
+def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
+    """Load a run's greedy policy for a kitchen, to hand down to the episode recorder.
+
+    Args:
+        run_dir: The run directory.
+        kitchen: A kitchen of the run: its short name, or the spec path it was trained on.
+
+    Returns:
+        The policy, its checkpoint and the run's env settings.
+
+    Raises:
+        CheckpointError: If the kitchen is not in the run or its checkpoint is bad.
+    """
+    config = read_config(run_dir)
+    scenes = dict(zip(kitchen_names(config), config.kitchens, strict=True))
+    name = str(kitchen)
+    if name not in scenes:
+        # A path must be the very spec or scene the run trained on, not another of the same file name.
+        where = Path(name).resolve()
+        name = next((short for short, scene in scenes.items()
+                     if scene not in BUNDLED and Path(scene).resolve() == where), "")
+        if not name:
+            raise CheckpointError(f"{run_dir}: {kitchen} is not a kitchen of this run (it trained on "
+                                  f"{', '.join(config.kitchens)})")
+    act = load_policy(run_dir, name)
+    return RunPolicy(act, policy_path(run_dir, config, name), str(scenes[name]),
+                     {"obs_mode": config.obs_mode}, int(config.max_steps))

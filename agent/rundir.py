@@ -19,8 +19,8 @@ import os
 from pathlib import Path
 
 from agent.config import TrainConfig
-from kitchen_sim.errors import CheckpointError
-from kitchen_sim.kitchens import display_name
+from kitchen_sim.core.errors import CheckpointError
+from kitchen_sim.scenes import display_name
 
 CONFIG = "config.json"
 METRICS = "metrics.csv"

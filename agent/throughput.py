@@ -9,7 +9,7 @@ import torch
 
 from agent.config import TrainConfig
 from agent.train import KitchenProgress, Trainer
-from kitchen_sim.env import KitchenEnv
+from kitchen_sim.env.kitchen_env import KitchenEnv
 
 
 def learner_steps_per_s(kitchen: str = "grab-apple", steps: int = 5000, seed: int = 0, *,

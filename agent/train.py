@@ -34,11 +34,11 @@ from agent.learner import DoubleDQN
 from agent.policy import POLICY_KIND
 from agent.replay_buffer import ReplayBuffer
 from agent.rundir import CONFIG, EVAL, METRICS, STATE, kitchen_names, policy_path, read_config
-from kitchen_sim.encoding import obs_size
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.errors import CheckpointError
-from kitchen_sim.files import write_text_atomically
-from kitchen_sim.plan_store import run_plans
+from kitchen_sim.core.errors import CheckpointError
+from kitchen_sim.core.files import write_text_atomically
+from kitchen_sim.env.encoding import obs_size
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.planner.store import run_plans
 
 METRIC_FIELDS = ("kitchen", "episode", "return", "avg_return_100", "goals", "actions", "fails", "epsilon", "success",
                  "eval_actions", "eval_fails")

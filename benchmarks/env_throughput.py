@@ -8,8 +8,8 @@ from __future__ import annotations
 import argparse
 import json
 
-from kitchen_sim.bench import run_env_bench
-from kitchen_sim.world import QUERY_KINDS
+from kitchen_sim.cli.bench import run_env_bench
+from kitchen_sim.sim.world import QUERY_KINDS
 
 
 def main() -> None:

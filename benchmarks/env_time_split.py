@@ -27,9 +27,9 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from kitchen_sim import bodies, bullet, settling, sightlines, world
-from kitchen_sim.bench import steps_per_second
-from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
+from kitchen_sim.cli.bench import steps_per_second
+from kitchen_sim.scenes import BUNDLED, KITCHEN_NAMES
+from kitchen_sim.sim import bodies, bullet, settling, sightlines, world
 
 CLASSES = ("repeat", "new, no physics", "new, percept rays", "new, collision", "new, drop")
 

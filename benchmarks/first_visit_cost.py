@@ -14,8 +14,8 @@ import argparse
 import gymnasium
 import numpy as np
 
-from kitchen_sim.bench import steps_per_second
-from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
+from kitchen_sim.cli.bench import steps_per_second
+from kitchen_sim.scenes import BUNDLED, KITCHEN_NAMES
 
 
 def _timed(env: gymnasium.Env, actions: np.ndarray) -> float:

@@ -26,7 +26,7 @@ import torch
 
 import kitchen_sim
 from agent.throughput import learner_steps_per_s
-from kitchen_sim.kitchens import BUNDLED
+from kitchen_sim.scenes import BUNDLED
 
 
 def sb3(kitchen: str, steps: int, seed: int) -> float:

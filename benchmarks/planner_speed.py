@@ -1,6 +1,6 @@
 """Planner speed: expanded states and seconds per kitchen, for this tree's planner and, optionally, an older one.
 
-Each kitchen is planned from scratch by `kitchen_sim.planner.plan` itself, never through the plan
+Each kitchen is planned from scratch by `kitchen_sim.planner.search.plan` itself, never through the plan
 cache, in a new env (so no physics answer is cached yet); the seconds leave out loading the env.
 ``--baseline REV`` also runs the planner module of a git revision (say the commit before the
 multi-sub-goal bound) against this tree's simulator, side by side; a baseline that exceeds its
@@ -23,11 +23,11 @@ import time
 from pathlib import Path
 from types import ModuleType
 
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.errors import KitchenSimError
-from kitchen_sim.kitchens import KITCHEN_NAMES, display_name
-from kitchen_sim.planner import DEFAULT_MAX_STATES
-from kitchen_sim.planner import plan as current_plan
+from kitchen_sim.core.errors import KitchenSimError
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.planner.search import DEFAULT_MAX_STATES
+from kitchen_sim.planner.search import plan as current_plan
+from kitchen_sim.scenes import KITCHEN_NAMES, display_name
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = [ROOT / "examples" / "t_shaped_three_step.toml", ROOT / "examples" / "l_shaped_kitchen.toml"]

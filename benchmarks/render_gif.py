@@ -11,9 +11,9 @@ import argparse
 import statistics
 import time
 
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.recording import caption_lines, random_policy
-from kitchen_sim.render import FrameRenderer, encode_gif
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.episodes.recording import caption_lines, random_policy
+from kitchen_sim.media.render import FrameRenderer, encode_gif
 
 STEPS = 20
 

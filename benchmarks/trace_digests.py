@@ -14,8 +14,8 @@ import json
 
 import numpy as np
 
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.kitchens import KITCHEN_NAMES
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.scenes import KITCHEN_NAMES
 
 MODES = {
     "paper": ({}, None),

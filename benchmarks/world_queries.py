@@ -6,7 +6,7 @@ from every pose once one object has been lifted by a millimetre: a new world, in
 percept is rebuilt from per-object sightings and only the rays near that object are cast again.
 A drop (release, free-space check and settling) is timed uncached over the poses where it
 succeeds, from up to 200 poses: ``drop us`` for those that settled in the client without the doors
-(`kitchen_sim.settling`), ``door-free`` their share, and ``beside us`` for the rest, which settle in
+(`kitchen_sim.sim.settling`), ``door-free`` their share, and ``beside us`` for the rest, which settle in
 a client with the doors that is reset and reloaded first. Untimed drops make both clients first.
 
 Run: python benchmarks/world_queries.py
@@ -16,8 +16,9 @@ from __future__ import annotations
 
 import time
 
-from kitchen_sim.kitchens import KITCHEN_NAMES
-from kitchen_sim.world import KitchenWorld, Pose
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.scenes import KITCHEN_NAMES
+from kitchen_sim.sim.world import KitchenWorld
 
 
 def _time(fn, items) -> float:

@@ -11,13 +11,13 @@ import tempfile
 from pathlib import Path
 
 from agent.config import TUNED, TrainConfig
-from kitchen_sim.actions import Actions
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.kitchens import KITCHEN_NAMES
-from kitchen_sim.maps import draw_map
-from kitchen_sim.planner import plan
-from kitchen_sim.recording import planner_policy, record_episode
-from kitchen_sim.world import KitchenWorld
+from kitchen_sim.core.actions import Actions
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.episodes.recording import planner_policy, record_episode
+from kitchen_sim.media.maps import draw_map
+from kitchen_sim.planner.search import plan
+from kitchen_sim.scenes import KITCHEN_NAMES
+from kitchen_sim.sim.world import KitchenWorld
 
 OUT = Path(__file__).resolve().parent / "images"
 

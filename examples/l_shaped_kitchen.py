@@ -1,4 +1,4 @@
-"""An L-shaped kitchen with the light switch behind the fridge, written with `kitchen_sim.authoring`.
+"""An L-shaped kitchen with the light switch behind the fridge, written with `kitchen_sim.authoring.builder`.
 
 None of the five bundled kitchens has a non-rectangular room, or a goal hidden behind furniture:
 here the fridge stands out from the wall at the inner corner of the L, so the switch on the wall
@@ -16,7 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from kitchen_sim.authoring import Kitchen
+from kitchen_sim.authoring.builder import Kitchen
 
 HERE = Path(__file__).resolve().parent
 
@@ -68,8 +68,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-plan", action="store_true", help="skip the planner")
     args = parser.parse_args(argv)
 
-    from kitchen_sim.planner import plan
-    from kitchen_sim.validate import validate_file
+    from kitchen_sim.checks.validate import validate_file
+    from kitchen_sim.planner.search import plan
 
     kitchen = l_shaped_kitchen()
     out = kitchen.save(args.out, header="l-shaped-lights-off: written by examples/l_shaped_kitchen.py; edit the "

@@ -28,7 +28,7 @@ from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
 
 import kitchen_sim
-from kitchen_sim.planner import plan
+from kitchen_sim.planner.search import plan
 
 LEARNING_RATE = 1e-3
 """Adam's step size at the start; it decays linearly to 0 over the run."""

@@ -1,4 +1,4 @@
-"""A T-shaped kitchen with a three-step task, written with `kitchen_sim.authoring`.
+"""A T-shaped kitchen with a three-step task, written with `kitchen_sim.authoring.builder`.
 
 The robot starts in the T's stem, facing the bar. The fridge stands in the west wing with a potato
 inside it, and the sink, whose faucet is the last goal, at the end of the east wing: open the
@@ -20,7 +20,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from kitchen_sim.authoring import Kitchen
+from kitchen_sim.authoring.builder import Kitchen
 
 HERE = Path(__file__).resolve().parent
 
@@ -72,8 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-plan", action="store_true", help="skip the planner")
     args = parser.parse_args(argv)
 
-    from kitchen_sim.planner import plan
-    from kitchen_sim.validate import validate_file
+    from kitchen_sim.checks.validate import validate_file
+    from kitchen_sim.planner.search import plan
 
     kitchen = t_shaped_three_step()
     out = kitchen.save(args.out, header="t-shaped-three-step: written by examples/t_shaped_three_step.py; edit the "

@@ -14,8 +14,8 @@ from typing import TYPE_CHECKING, Any
 
 import gymnasium
 
-from kitchen_sim.actions import Actions
-from kitchen_sim.errors import (
+from kitchen_sim.core.actions import Actions
+from kitchen_sim.core.errors import (
     CheckpointError,
     EpisodeError,
     KitchenSimError,
@@ -23,11 +23,11 @@ from kitchen_sim.errors import (
     SpecError,
     UnknownKitchenError,
 )
-from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
-from kitchen_sim.mdp import MAX_EPISODE_STEPS
+from kitchen_sim.core.mdp import MAX_EPISODE_STEPS
+from kitchen_sim.scenes import BUNDLED, KITCHEN_NAMES
 
 if TYPE_CHECKING:
-    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.env.kitchen_env import KitchenEnv
 
 __version__ = "0.1.0"
 
@@ -88,7 +88,7 @@ def make_custom(scene: str | os.PathLike[str] | None = None, **kwargs: Any) -> K
             f"{ids} needs scene=: a .toml/.json spec, a scene directory or a bundled name (or use a "
             f"bundled id such as {BUNDLED[KITCHEN_NAMES[0]].env_id})")
     # Imported here: importing the package (and so registering the ids) should not load PyBullet.
-    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.env.kitchen_env import KitchenEnv
 
     return KitchenEnv(scene, **kwargs)
 
@@ -99,7 +99,7 @@ def _register() -> None:
         for kitchen in BUNDLED.values():
             name = env_id(kitchen.name, setting)
             if name not in gymnasium.registry:
-                gymnasium.register(name, entry_point="kitchen_sim.env:KitchenEnv",
+                gymnasium.register(name, entry_point="kitchen_sim.env.kitchen_env:KitchenEnv",
                                    max_episode_steps=MAX_EPISODE_STEPS, kwargs={"scene": kitchen.name, **kwargs})
         name = env_id(CUSTOM_NAME, setting)
         if name not in gymnasium.registry:

@@ -6,8 +6,8 @@ import os
 
 import pytest
 
-from kitchen_sim.planner import plan
-from kitchen_sim.world import KitchenWorld
+from kitchen_sim.planner.search import plan
+from kitchen_sim.sim.world import KitchenWorld
 
 
 @pytest.fixture(scope="session", autouse=True)

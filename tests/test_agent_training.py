@@ -14,7 +14,7 @@ from agent.config import TrainConfig
 from agent.learner import DoubleDQN
 from agent.policy import load_policy
 from agent.train import Trainer, resume, train
-from kitchen_sim.errors import CheckpointError
+from kitchen_sim.core.errors import CheckpointError
 
 # A tiny budget: short episodes, a checkpoint every two episodes, no early stop.
 TINY = TrainConfig(kitchens=("grab-apple",), episodes=5, max_steps=25, checkpoint_interval=2, buffer_size=500)
@@ -125,7 +125,7 @@ def test_crafted_checkpoint_metadata_raises_checkpoint_error(tmp_path, doc, matc
 
 def test_n_step_transitions_sum_discounted_rewards_and_keep_their_horizon(tmp_path):
     from agent.train import KitchenProgress
-    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.env.kitchen_env import KitchenEnv
 
     # No learning (so both runs take the same actions): the buffer never reaches learning_starts.
     config = replace(TINY, n_step=3, reward="potential", obs_mode="goal", train_start="alternate",
@@ -166,7 +166,7 @@ def test_plateau_stop_ends_a_solved_phase_that_stops_improving(tmp_path):
 
 
 def test_subgoal_starts_begin_some_episodes_at_the_second_subgoal(tmp_path, monkeypatch):
-    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.env.kitchen_env import KitchenEnv
 
     seen = []
     real = KitchenEnv.reset
@@ -339,7 +339,7 @@ def test_a_plot_interrupted_while_drawn_keeps_the_one_it_had(tmp_path, monkeypat
 
 
 def test_a_run_policy_is_found_by_its_kitchen_not_by_a_file_of_the_same_name(tmp_path):
-    from kitchen_sim.recording import load_run_policy
+    from agent.policy import load_run_policy
 
     train(TINY, tmp_path / "run")
     assert load_run_policy(tmp_path / "run", "grab-apple").scene == "grab-apple"
@@ -354,7 +354,7 @@ def test_kitchens_given_as_scene_directories_are_kept_absolute(tmp_path, monkeyp
     import shutil
 
     from agent.cli import parse_kitchens
-    from kitchen_sim.kitchens import resolve_scene
+    from kitchen_sim.scenes import resolve_scene
 
     shutil.copytree(resolve_scene("coffee-on"), tmp_path / "my-scene")
     monkeypatch.chdir(tmp_path)

@@ -10,10 +10,10 @@ from types import ModuleType
 
 import pytest
 
-from kitchen_sim.authoring import Kitchen, template, to_toml
-from kitchen_sim.errors import SpecError
-from kitchen_sim.kitchens import KITCHEN_NAMES, spec_path
-from kitchen_sim.spec import SceneSpec, load_spec, spec_from_dict
+from kitchen_sim.authoring.builder import Kitchen, template, to_toml
+from kitchen_sim.authoring.spec import SceneSpec, load_spec, spec_from_dict
+from kitchen_sim.core.errors import SpecError
+from kitchen_sim.scenes import KITCHEN_NAMES, spec_path
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -143,7 +143,8 @@ def test_example_script_writes_the_committed_spec_which_validates_and_plans(tmp_
 
 
 def test_example_is_l_shaped_and_its_switch_is_hidden_behind_the_fridge() -> None:
-    from kitchen_sim.world import KitchenWorld, Pose
+    from kitchen_sim.core.mdp import Pose
+    from kitchen_sim.sim.world import KitchenWorld
 
     spec = load_spec(ROOT / "examples" / "l_shaped_kitchen.toml")
     xs, ys = {p[0] for p in spec.room.outline}, {p[1] for p in spec.room.outline}

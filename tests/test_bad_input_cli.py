@@ -81,7 +81,7 @@ def test_bad_training_arguments_are_refused_before_torch_or_planning(tmp_path: P
 
     code = ("import json, sys\nfrom kitchen_sim.cli import main\n"
             f"code = main({['train', '--out', str(tmp_path / 'run'), *argv]!r})\n"
-            "print(json.dumps([code, sorted(m for m in ('torch', 'agent.train', 'kitchen_sim.planner') "
+            "print(json.dumps([code, sorted(m for m in ('torch', 'agent.train', 'kitchen_sim.planner.search') "
             "if m in sys.modules)]))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert json.loads(done.stdout) == [2, []], done.stderr  # nothing heavy was loaded to find out

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import pytest
 
-from kitchen_sim.bullet import pybullet
-from kitchen_sim.compiler import OPEN_ANGLE
-from kitchen_sim.outline import point_in_outline
-from kitchen_sim.world import KitchenWorld, Pose
+from kitchen_sim.authoring.compiler import OPEN_ANGLE
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.core.outline import point_in_outline
+from kitchen_sim.sim.bullet import pybullet
+from kitchen_sim.sim.world import KitchenWorld
 from tests.test_world import _holding, _poses
 
 L_SHAPED = "examples/l_shaped_kitchen.toml"

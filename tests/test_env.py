@@ -11,11 +11,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import kitchen_sim
-from kitchen_sim.actions import Actions, to_action
-from kitchen_sim.encoding import GOAL_SIZE, PAPER_SIZE, ROW, decode_visible, encode, index_table
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES, spec_path
-from kitchen_sim.vocabulary import (
+from kitchen_sim.core.actions import Actions, to_action
+from kitchen_sim.core.vocabulary import (
     IDX_TO_PROPERTY,
     IDX_TO_TYPE,
     OBJECT_TYPES,
@@ -25,6 +22,9 @@ from kitchen_sim.vocabulary import (
     decode_type,
     encode_type,
 )
+from kitchen_sim.env.encoding import GOAL_SIZE, PAPER_SIZE, ROW, decode_visible, encode, index_table
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.scenes import BUNDLED, KITCHEN_NAMES, spec_path
 
 IDS = [k.env_id for k in BUNDLED.values()]
 

@@ -9,10 +9,10 @@ from gymnasium.utils.env_checker import check_env
 
 import kitchen_sim
 from kitchen_sim import CUSTOM_NAME, SETTINGS, env_id
-from kitchen_sim.actions import Actions
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.errors import UnknownKitchenError
-from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES, spec_path
+from kitchen_sim.core.actions import Actions
+from kitchen_sim.core.errors import UnknownKitchenError
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.scenes import BUNDLED, KITCHEN_NAMES, spec_path
 
 TRAIN_IDS = [env_id(name, "-Train") for name in KITCHEN_NAMES]
 PAPER_IDS = [BUNDLED[name].env_id for name in KITCHEN_NAMES]

@@ -10,8 +10,8 @@ from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from matplotlib.transforms import Bbox
 
-from kitchen_sim.kitchens import KITCHEN_NAMES
-from kitchen_sim.maps import (
+from kitchen_sim.core.vocabulary import TYPE_INFO
+from kitchen_sim.media.maps import (
     FAILURE_COLOUR,
     GOAL_COLOUR,
     PLANNER_COLOUR,
@@ -20,9 +20,9 @@ from kitchen_sim.maps import (
     draw_map,
     map_figure,
 )
-from kitchen_sim.planner import plan
-from kitchen_sim.vocabulary import TYPE_INFO
-from kitchen_sim.world import KitchenWorld
+from kitchen_sim.planner.search import plan
+from kitchen_sim.scenes import KITCHEN_NAMES
+from kitchen_sim.sim.world import KitchenWorld
 
 ROOT = Path(__file__).resolve().parents[1]
 KITCHENS = [*KITCHEN_NAMES, str(ROOT / "examples" / "l_shaped_kitchen.toml")]
@@ -113,7 +113,7 @@ def test_the_legend_leaves_out_what_is_not_drawn(world_factory) -> None:
 
 
 def test_a_held_goal_is_neither_outlined_nor_named() -> None:
-    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.env.kitchen_env import KitchenEnv
 
     env = KitchenEnv("fridge-apple")
     try:

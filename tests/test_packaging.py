@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from kitchen_sim import paths
+from kitchen_sim.core import paths
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -117,10 +117,10 @@ raise SystemExit(main(["train", "--kitchens", "grab-apple", "--out", "run"]))
 
 def test_bench_refuses_the_learner_before_it_times_the_env(tmp_path):
     done = _without("""
-import kitchen_sim.bench
+import kitchen_sim.cli.bench
 def timed(*args, **kwargs):
     raise SystemExit(99)  # the env benchmark ran before the refusal
-kitchen_sim.bench.run_env_bench = timed
+kitchen_sim.cli.bench.run_env_bench = timed
 from kitchen_sim.cli import main
 raise SystemExit(main(["bench", "--steps", "100", "--learner-steps", "10"]))
 """, tmp_path)

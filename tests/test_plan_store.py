@@ -9,12 +9,12 @@ import sys
 
 import pytest
 
-import kitchen_sim.plan_store as store
-from kitchen_sim.actions import Actions
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.kitchens import resolve_scene
-from kitchen_sim.planner import Plan, PlanningError, plan
-from kitchen_sim.world import Pose
+import kitchen_sim.planner.store as store
+from kitchen_sim.core.actions import Actions
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.planner.search import Plan, PlanningError, plan
+from kitchen_sim.scenes import resolve_scene
 
 
 @pytest.fixture

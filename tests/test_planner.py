@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from kitchen_sim.actions import ACTIONS
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.kitchens import KITCHEN_NAMES
-from kitchen_sim.planner import PlanningError, plan, shortest_path
+from kitchen_sim.core.actions import ACTIONS
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.planner.search import PlanningError, plan, shortest_path
+from kitchen_sim.scenes import KITCHEN_NAMES
 
 DISTANCE = {"grab-apple": (1, 4), "coffee-on": (1, 4), "fridge-apple": (6, 14), "lights-off": (12, 100),
             "open-fridge": (12, 100)}
@@ -178,7 +178,7 @@ def carry_ahead_kitchen():
     walks the corridor three times; picking the cup up first, as a distractor, and carrying it to
     the far end is shorter, so any bound that makes the cup's visit wait for the switch is too high.
     """
-    from kitchen_sim.authoring import Kitchen
+    from kitchen_sim.authoring.builder import Kitchen
 
     return (Kitchen("carry-ahead", "Switch off the light, take the cup, switch the coffee machine on.")
             .room([(0, 0), (3.0, 0), (3.0, 1.5), (0, 1.5)])
@@ -213,7 +213,7 @@ COFFEE_TASKS = {
 
 def _bounds_along(env: KitchenEnv, actions) -> list[float]:
     """The heuristic's bound at every state of an action sequence, start first, terminal excluded."""
-    from kitchen_sim.planner import _Searcher, _TaskBound
+    from kitchen_sim.planner.search import _Searcher, _TaskBound
 
     search = _Searcher(env)
     bound = _TaskBound(env, search.snapshots)
@@ -247,7 +247,7 @@ def test_astar_agrees_with_breadth_first_search_when_carrying_an_object_ahead_pa
 
 def test_the_carry_ahead_optimum_is_below_a_bound_that_keeps_the_sub_goal_order(carry_spec, carry_bfs):
     """The kitchen exercises the rule that lets a movable object's visit come early."""
-    from kitchen_sim.planner import _pose_distances, _relaxed_goal_poses
+    from kitchen_sim.planner.search import _pose_distances, _relaxed_goal_poses
 
     env = KitchenEnv(carry_spec, reach_distance=CARRY_REACH)
     env.reset()
@@ -269,7 +269,7 @@ def test_the_carry_ahead_optimum_is_below_a_bound_that_keeps_the_sub_goal_order(
 
 
 def test_the_three_step_example_plans_with_the_walk_between_sub_goals_in_the_bound():
-    from kitchen_sim.planner import _pose_distances, _relaxed_goal_poses
+    from kitchen_sim.planner.search import _pose_distances, _relaxed_goal_poses
 
     spec = Path(__file__).resolve().parents[1] / "examples" / "t_shaped_three_step.toml"
     result = plan(spec)

@@ -16,9 +16,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kitchen_sim.errors import EpisodeError
-from kitchen_sim.kitchens import KITCHEN_NAMES
-from kitchen_sim.recording import (
+from kitchen_sim.core.errors import EpisodeError
+from kitchen_sim.episodes.recording import (
     COMPARED_FIELDS,
     FORMAT_VERSION,
     dumps,
@@ -30,6 +29,7 @@ from kitchen_sim.recording import (
     replay_file,
     write_episode,
 )
+from kitchen_sim.scenes import KITCHEN_NAMES
 
 ROOT = Path(__file__).resolve().parent.parent
 GOLDEN = ROOT / "tests" / "golden"
@@ -108,8 +108,8 @@ def test_changed_scene_is_refused_unless_forced(tmp_path: Path) -> None:
 
 def test_random_episode_with_failures_replays_identically() -> None:
     policy = random_policy(3)
-    from kitchen_sim.env import KitchenEnv
-    from kitchen_sim.recording import run_episode
+    from kitchen_sim.env.kitchen_env import KitchenEnv
+    from kitchen_sim.episodes.recording import run_episode
 
     env = KitchenEnv("fridge-apple")
     episode = run_episode(env, policy, source={"kind": "random", "seed": 3}, seed=3, max_steps=40)
@@ -197,8 +197,8 @@ def test_record_and_replay_cli_round_trip_and_refuse_overwrite(tmp_path: Path) -
 
 
 def test_record_episode_writes_episode_video_and_map(tmp_path: Path) -> None:
-    from kitchen_sim.planner import plan
-    from kitchen_sim.recording import planner_policy
+    from kitchen_sim.episodes.recording import planner_policy
+    from kitchen_sim.planner.search import plan
 
     actions = plan("lights-off").actions
     result = record_episode("lights-off", planner_policy(actions), tmp_path / "episodes",
@@ -222,7 +222,7 @@ def test_record_episode_writes_episode_video_and_map(tmp_path: Path) -> None:
 
 
 def test_mp4_without_the_video_extra_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    import kitchen_sim.render as render
+    import kitchen_sim.media.render as render
 
     monkeypatch.setattr(render.importlib.util, "find_spec", lambda name: None)
     with pytest.raises(ValueError, match=r"kitchen-sim\[video\]"):
@@ -231,8 +231,8 @@ def test_mp4_without_the_video_extra_is_a_clear_error(monkeypatch: pytest.Monkey
 
 
 def test_policy_replay_reruns_the_source_and_compares_its_actions() -> None:
-    from kitchen_sim.env import KitchenEnv
-    from kitchen_sim.recording import run_episode
+    from kitchen_sim.env.kitchen_env import KitchenEnv
+    from kitchen_sim.episodes.recording import run_episode
 
     env = KitchenEnv("coffee-on")
     episode = run_episode(env, random_policy(5), source={"kind": "random", "seed": 5}, seed=5, max_steps=25)
@@ -297,7 +297,7 @@ def test_a_field_replaced_by_any_json_value_is_accepted_or_refused_cleanly(path:
 def test_gif_holds_its_last_frame(tmp_path: Path) -> None:
     from PIL import Image, ImageSequence
 
-    from kitchen_sim.render import write_video
+    from kitchen_sim.media.render import write_video
 
     frames = [np.full((270, 560, 3), 40 * k, np.uint8) for k in range(5)]
     path = write_video(tmp_path / "a.gif", frames, fps=4.0)
@@ -315,7 +315,7 @@ def test_mp4_has_one_frame_per_state_and_holds_the_last_by_repeating_it(tmp_path
     pytest.importorskip("imageio_ffmpeg")
     import imageio.v2 as imageio
 
-    from kitchen_sim.render import write_video
+    from kitchen_sim.media.render import write_video
 
     frames = [np.full((270, 560, 3), 40 * k, np.uint8) for k in range(5)]
     path = write_video(tmp_path / "a.mp4", frames, fps=4.0, hold=2.0)
@@ -327,8 +327,8 @@ def test_mp4_has_one_frame_per_state_and_holds_the_last_by_repeating_it(tmp_path
 
 
 def test_recording_is_byte_for_byte_reproducible() -> None:
-    from kitchen_sim.env import KitchenEnv
-    from kitchen_sim.recording import run_episode
+    from kitchen_sim.env.kitchen_env import KitchenEnv
+    from kitchen_sim.episodes.recording import run_episode
 
     texts = []
     for _ in range(2):
@@ -342,9 +342,16 @@ def test_recording_is_byte_for_byte_reproducible() -> None:
 def test_an_episode_with_a_task_override_replays_identically(tmp_path):
     # The header always stored the task, but the replay env was built without it, and diverged at
     # the pickup: the bowl is not the apple.
-    from kitchen_sim.env import KitchenEnv
-    from kitchen_sim.planner import plan
-    from kitchen_sim.recording import load_episode, optimal_poses, planner_policy, replay, run_episode, write_episode
+    from kitchen_sim.env.kitchen_env import KitchenEnv
+    from kitchen_sim.episodes.recording import (
+        load_episode,
+        optimal_poses,
+        planner_policy,
+        replay,
+        run_episode,
+        write_episode,
+    )
+    from kitchen_sim.planner.search import plan
 
     env = KitchenEnv("grab-apple", task=[("PickupObject", "Bowl")])
     result = plan(env)

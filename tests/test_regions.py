@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from kitchen_sim.regions import box_around, in_view_volume, overlapping, shifted
-from kitchen_sim.visibility import Camera
-from kitchen_sim.world import RAY_OVERSHOOT, KitchenWorld, Pose
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.core.regions import box_around, in_view_volume, overlapping, shifted
+from kitchen_sim.core.visibility import Camera
+from kitchen_sim.sim.world import RAY_OVERSHOOT, KitchenWorld
 
 
 def _poses(world: KitchenWorld):

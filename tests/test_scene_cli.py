@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from kitchen_sim.authoring import to_toml
+from kitchen_sim.authoring.builder import to_toml
+from kitchen_sim.authoring.compiler import compile_files
+from kitchen_sim.authoring.spec import load_spec
 from kitchen_sim.cli import main
-from kitchen_sim.compiler import compile_files
-from kitchen_sim.kitchens import KITCHEN_NAMES, spec_path
-from kitchen_sim.paths import assets_dir
-from kitchen_sim.spec import load_spec
+from kitchen_sim.core.paths import assets_dir
+from kitchen_sim.scenes import KITCHEN_NAMES, spec_path
 
 
 @pytest.fixture(autouse=True)
@@ -186,7 +186,7 @@ def test_commands_refuse_a_spec_that_fails_the_static_checks_naming_the_spec(
 
 
 def test_a_task_override_no_object_can_do_is_refused():
-    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.env.kitchen_env import KitchenEnv
 
     with pytest.raises(ValueError, match=r"task\[0\]: ToggleObjectOn\(Apple\) needs a toggleable Apple"):
         KitchenEnv("grab-apple", task=[("ToggleObjectOn", "Apple")])

@@ -6,10 +6,11 @@ import numpy as np
 import pybullet
 import pytest
 
-from kitchen_sim import sightlines
-from kitchen_sim.sightlines import Target, TargetSet, _scalar_lines, _vector_lines
-from kitchen_sim.visibility import Camera, sample_points
-from kitchen_sim.world import KitchenWorld, Pose
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.core.visibility import Camera, sample_points
+from kitchen_sim.sim import sightlines
+from kitchen_sim.sim.sightlines import Target, TargetSet, _scalar_lines, _vector_lines
+from kitchen_sim.sim.world import KitchenWorld
 
 
 def _poses(world: KitchenWorld):

@@ -7,11 +7,12 @@ import json
 import numpy as np
 import pytest
 
-from kitchen_sim.actions import Actions
-from kitchen_sim.bullet import pybullet
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.settling import PARK
-from kitchen_sim.world import DROP_AHEAD, Pose
+from kitchen_sim.core.actions import Actions
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.sim.bullet import pybullet
+from kitchen_sim.sim.settling import PARK
+from kitchen_sim.sim.world import DROP_AHEAD
 from tests.test_world import _holding
 
 
@@ -164,7 +165,7 @@ def test_furniture_moved_through_pybullet_voids_the_cached_transitions():
         assert not any(info["failed"] for *_, info in (env.step(a) for a in ahead))
         env.reset(seed=0)
         world = env.world
-        chair = world._uid_of("chair-1")
+        chair = world.uid_of("chair-1")
         (_, _, z), quat = pybullet.getBasePositionAndOrientation(chair, physicsClientId=world.client)
         x, y = world.cell_xy((world.start_pose.i + 2, world.start_pose.j))
         pybullet.resetBasePositionAndOrientation(chair, (x, y, z), quat, physicsClientId=world.client)
@@ -178,7 +179,7 @@ def test_furniture_moved_through_pybullet_voids_the_cached_transitions():
 def test_drops_after_invalidate_caches_land_on_furniture_moved_through_pybullet(world_factory):
     # The settling clients load the scene's files, which still have the table where it was.
     world = world_factory("grab-apple")
-    table = world._uid_of("table")
+    table = world.uid_of("table")
     top = pybullet.getAABB(table, -1, physicsClientId=world.client)[1][2]
     (_, _, z), quat = pybullet.getBasePositionAndOrientation(table, physicsClientId=world.client)
     world.set_state(_holding(world.get_state(), "egg", world.start_pose))
@@ -198,7 +199,7 @@ def _drop_height(world) -> float:
 
 def _carry(world, name: str, xy: tuple[float, float]) -> None:
     """Move a static body through PyBullet, keeping its height and turn, and tell the world."""
-    uid = world._uid_of(name)
+    uid = world.uid_of(name)
     (_, _, z), quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=world.client)
     pybullet.resetBasePositionAndOrientation(uid, (*xy, z), quat, physicsClientId=world.client)
     world.invalidate_caches()
@@ -235,8 +236,8 @@ def test_subgoal_starts_are_worked_out_again_after_invalidate_caches():
 
 
 def test_a_spec_cannot_start_an_object_held(tmp_path):
-    from kitchen_sim.authoring import template
-    from kitchen_sim.errors import SpecError
+    from kitchen_sim.authoring.builder import template
+    from kitchen_sim.core.errors import SpecError
 
     spec = tmp_path / "held.toml"
     text = template("held")

@@ -9,9 +9,10 @@ from typing import Any
 
 import pytest
 
-from kitchen_sim.authoring import Kitchen, template
-from kitchen_sim.spec import Problem
-from kitchen_sim.validate import Report, validate_data
+from kitchen_sim.authoring.builder import Kitchen, template
+from kitchen_sim.authoring.spec import Problem
+from kitchen_sim.authoring.static_checks import Report
+from kitchen_sim.checks.validate import validate_data
 
 # The template's furniture, by index: 0 counter-1, 1 coffee-machine, 2 fridge, 3 light-switch, 4 table.
 # Its objects: 0 apple (on counter-1), 1 egg (in fridge), 2 bowl (position, on the table).
@@ -258,7 +259,7 @@ def test_planner_is_skipped_after_an_error() -> None:
 
 
 def test_unreadable_and_malformed_files(tmp_path: Any) -> None:
-    from kitchen_sim.validate import validate_file
+    from kitchen_sim.checks.validate import validate_file
 
     report = validate_file(tmp_path / "missing.toml")
     assert not report.valid and "cannot read spec" in report.errors[0].message
@@ -271,8 +272,8 @@ def test_unreadable_and_malformed_files(tmp_path: Any) -> None:
 
 @pytest.mark.parametrize("name", ["grab-apple", "fridge-apple"])
 def test_bundled_kitchens_have_no_errors(name: str) -> None:
-    from kitchen_sim.kitchens import spec_path
-    from kitchen_sim.validate import validate_file
+    from kitchen_sim.checks.validate import validate_file
+    from kitchen_sim.scenes import spec_path
 
     report = validate_file(spec_path(name), plan=False)
     assert report.valid, report.to_text()

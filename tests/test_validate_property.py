@@ -11,10 +11,10 @@ from typing import Any
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from kitchen_sim.authoring import template, to_toml
-from kitchen_sim.errors import SpecError
-from kitchen_sim.spec import spec_from_dict
-from kitchen_sim.validate import validate_data
+from kitchen_sim.authoring.builder import template, to_toml
+from kitchen_sim.authoring.spec import spec_from_dict
+from kitchen_sim.checks.validate import validate_data
+from kitchen_sim.core.errors import SpecError
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "l_shaped_kitchen.toml"
 SEEDS = [tomllib.loads(template("seed")), tomllib.loads(EXAMPLE.read_text())]

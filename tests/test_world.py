@@ -9,12 +9,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from kitchen_sim.bullet import pybullet
-from kitchen_sim.compiler import OPEN_ANGLE
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.errors import SceneError, SpecError, UnknownKitchenError
-from kitchen_sim.kitchens import KITCHEN_NAMES, resolve_scene
-from kitchen_sim.world import PARK, RAY_MASK, KitchenWorld, Pose
+from kitchen_sim.authoring.compiler import OPEN_ANGLE
+from kitchen_sim.core.errors import SceneError, SpecError, UnknownKitchenError
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.scenes import KITCHEN_NAMES, resolve_scene
+from kitchen_sim.sim.bullet import pybullet
+from kitchen_sim.sim.world import PARK, RAY_MASK, KitchenWorld
 
 DATA = Path(__file__).parent / "data"
 
@@ -511,7 +512,7 @@ def test_open_fridge_is_skinny(world_factory):
 
 
 def test_kitchens_are_furnished_and_use_the_seed_types_as_distractors():
-    from kitchen_sim.vocabulary import OBJECT_TYPES
+    from kitchen_sim.core.vocabulary import OBJECT_TYPES
 
     seen = set()
     for name in KITCHEN_NAMES:

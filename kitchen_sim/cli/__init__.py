@@ -16,14 +16,15 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
-from kitchen_sim.errors import KitchenSimError
+from kitchen_sim.cli.extensions import extensions
+from kitchen_sim.core.errors import KitchenSimError
 
-#: Modules that each define ``register(subparsers)``; the learner's commands live in ``agent``.
+#: The simulator's modules that each define ``register(subparsers)``; installed extensions add theirs
+#: (`kitchen_sim.cli.extensions`).
 COMMAND_MODULES: tuple[str, ...] = (
     "kitchen_sim.cli.world_commands",
     "kitchen_sim.cli.scene_commands",
     "kitchen_sim.cli.record_commands",
-    "agent.cli",
 )
 
 
@@ -105,14 +106,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"kitchen-sim {__version__}")
     parser.set_defaults(func=lambda args: show_help(parser))
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:
-                raise
-            continue
-        module.register(sub)
+    for module in (*map(importlib.import_module, COMMAND_MODULES), *extensions()):
+        if hasattr(module, "register"):
+            module.register(sub)
     return parser
 
 

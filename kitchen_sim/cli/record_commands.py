@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Any
 
 from kitchen_sim.cli import UsageError, emit, seed
-from kitchen_sim.files import check_writable
-from kitchen_sim.mdp import OBS_MODES, START_MODES, TARGET_RULES
+from kitchen_sim.cli.extensions import provider
+from kitchen_sim.core.files import check_writable
+from kitchen_sim.core.mdp import OBS_MODES, START_MODES, TARGET_RULES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -61,7 +62,7 @@ def _check_outputs(paths: list[str | None], overwrite: bool) -> None:
 
 def _check_media(video: str | None, map_png: str | None) -> None:
     if video is not None:
-        from kitchen_sim.render import check_video_path
+        from kitchen_sim.media.render import check_video_path
 
         check_video_path(video)
     if map_png is not None and not map_png.lower().endswith(".png"):
@@ -69,8 +70,8 @@ def _check_media(video: str | None, map_png: str | None) -> None:
 
 
 def _write_media(env: Any, episode: dict[str, Any], frames: list[Any] | None, args: argparse.Namespace) -> None:
-    from kitchen_sim.recording import draw_episode_map
-    from kitchen_sim.render import write_video
+    from kitchen_sim.episodes.recording import draw_episode_map
+    from kitchen_sim.media.render import write_video
 
     if args.video:
         write_video(args.video, frames or [], overwrite=args.overwrite)
@@ -80,12 +81,24 @@ def _write_media(env: Any, episode: dict[str, Any], frames: list[Any] | None, ar
         print(f"wrote {args.map}", file=sys.stderr)
 
 
+def load_run_policy(run_dir: str, kitchen: str) -> Any:
+    """Load a run directory's policy through the installed learner (see `kitchen_sim.cli.extensions`).
+
+    Args:
+        run_dir: The run directory.
+        kitchen: A kitchen of the run.
+
+    Returns:
+        The learner's ``RunPolicy``.
+    """
+    return provider("load_run_policy", f"{run_dir}: recording a trained policy")(run_dir, kitchen)
+
+
 def record_command(args: argparse.Namespace) -> int:
     """Record one episode."""
-    from kitchen_sim.recording import (
+    from kitchen_sim.episodes.recording import (
         MAX_EPISODE_STEPS,
         kitchen_env,
-        load_run_policy,
         planner_policy,
         policy_source,
         random_policy,
@@ -126,7 +139,7 @@ def record_command(args: argparse.Namespace) -> int:
     env = kitchen_env(scene, config)
     try:
         if args.planner:
-            from kitchen_sim.planner import plan
+            from kitchen_sim.planner.search import plan
 
             print(f"planning {args.kitchen} ...", file=sys.stderr)
             result = plan(env)
@@ -154,7 +167,14 @@ def record_command(args: argparse.Namespace) -> int:
 
 def replay_command(args: argparse.Namespace) -> int:
     """Replay an episode file; exit 1 when it diverges."""
-    from kitchen_sim.recording import check_scene, compare_episodes, episode_env, load_episode, rerun, source_policy
+    from kitchen_sim.episodes.recording import (
+        check_scene,
+        compare_episodes,
+        episode_env,
+        load_episode,
+        rerun,
+        source_policy,
+    )
 
     _check_media(args.video, args.map)
     _check_outputs([args.video, args.map], args.overwrite)
@@ -163,7 +183,8 @@ def replay_command(args: argparse.Namespace) -> int:
     try:
         changed = check_scene(episode, env, force=args.force, where=args.file)
         frames: list[Any] | None = [] if args.video else None
-        actor = source_policy(episode, env, force=args.force, where=args.file) if args.policy else None
+        actor = (source_policy(episode, env, force=args.force, where=args.file, load_run=load_run_policy)
+                 if args.policy else None)
         replayed = rerun(episode, env, policy=actor, frames=frames, top_down=not args.no_top_down)
         result = {**compare_episodes(episode, replayed, actions=args.policy), "scene_changed": changed}
         _write_media(env, replayed, frames, args)

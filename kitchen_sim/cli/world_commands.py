@@ -7,7 +7,8 @@ import importlib.util
 import sys
 
 from kitchen_sim.cli import emit, seed
-from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES, display_name
+from kitchen_sim.cli.extensions import provider
+from kitchen_sim.scenes import BUNDLED, KITCHEN_NAMES, display_name
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -35,8 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def kitchens_command(args: argparse.Namespace) -> int:
     """List the bundled kitchens."""
-    from kitchen_sim.plan_store import optimal_plan, stored_plan
-    from kitchen_sim.world import KitchenWorld
+    from kitchen_sim.planner.store import optimal_plan, stored_plan
+    from kitchen_sim.sim.world import KitchenWorld
 
     rows = []
     for name in KITCHEN_NAMES:
@@ -57,7 +58,7 @@ def kitchens_command(args: argparse.Namespace) -> int:
 
 def plan_command(args: argparse.Namespace) -> int:
     """Print the optimal plan of one kitchen."""
-    from kitchen_sim.plan_store import optimal_plan
+    from kitchen_sim.planner.store import optimal_plan
 
     result = optimal_plan(args.kitchen)
     doc = {"kitchen": display_name(args.kitchen), "actions": [a.name for a in result.actions],
@@ -68,7 +69,7 @@ def plan_command(args: argparse.Namespace) -> int:
 
 def bench_command(args: argparse.Namespace) -> int:
     """Measure env throughput."""
-    from kitchen_sim.bench import run_env_bench
+    from kitchen_sim.cli.bench import run_env_bench
 
     if args.steps <= 0:
         raise ValueError(f"--steps must be positive, got {args.steps}")
@@ -78,18 +79,12 @@ def bench_command(args: argparse.Namespace) -> int:
             print("kitchen-sim bench: torch is not installed, so the learner is not timed", file=sys.stderr)
     if args.learner_steps < 0:
         raise ValueError(f"--learner-steps must not be negative, got {args.learner_steps}")
-    if args.learner_steps:
-        # Refused before the env benchmark runs, not after it; imported here, so the simulator's
-        # commands never load torch.
-        from agent import require_train_extra
-
-        require_train_extra("kitchen-sim bench --learner-steps")
+    # Looked up before the env benchmark runs, so a missing learner is refused first, not after it.
+    time_learner = provider("learner_timer", "kitchen-sim bench --learner-steps")() if args.learner_steps else None
     doc = run_env_bench(steps=args.steps, seed=args.seed)
     lines = [f"{mode:<28} {fig['steps_per_s']:>10,.0f} steps/s" for mode, fig in doc["modes"].items()]
-    if args.learner_steps:
-        from agent.throughput import learner_steps_per_s
-
-        rate = learner_steps_per_s("grab-apple", args.learner_steps, args.seed)
+    if time_learner is not None:
+        rate = time_learner("grab-apple", args.learner_steps, args.seed)
         doc["learner"] = {"kitchen": "grab-apple", "steps": args.learner_steps, "steps_per_s": rate,
                           "note": "Double-DQN training, one gradient step per env step, one thread; "
                                   "benchmarks/learner_throughput.py compares Stable-Baselines3 side by side"}

@@ -10,10 +10,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.kitchens import KITCHEN_NAMES
-from kitchen_sim.planner import plan
-from kitchen_sim.recording import planner_policy, run_episode, write_episode
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.episodes.recording import planner_policy, run_episode, write_episode
+from kitchen_sim.planner.search import plan
+from kitchen_sim.scenes import KITCHEN_NAMES
 
 GOLDEN_DIR = Path(__file__).resolve().parent
 

@@ -25,10 +25,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Rectangle
 
-from kitchen_sim.bullet import pybullet
-from kitchen_sim.mdp import GRID
-from kitchen_sim.visibility import HEADING_VECTORS
-from kitchen_sim.world import KitchenWorld, Pose
+from kitchen_sim.core.mdp import GRID, Pose
+from kitchen_sim.core.visibility import HEADING_VECTORS
+from kitchen_sim.sim.bullet import pybullet
+from kitchen_sim.sim.world import KitchenWorld
 
 PLANNER_COLOUR = "#0072B2"
 """Okabe-Ito blue: the planner's optimal path."""
@@ -90,7 +90,7 @@ def draw_map(
     fig.savefig(buf, format="png", bbox_inches="tight")
     data = buf.getvalue()
     if out is not None:
-        from kitchen_sim.files import write_bytes_atomically
+        from kitchen_sim.core.files import write_bytes_atomically
 
         write_bytes_atomically(Path(out), data)
     return data
@@ -136,7 +136,7 @@ def map_figure(
     keep_clear: list[np.ndarray] = []
     outlined: set[str] = set()
     for body in world.manifest["bodies"]:
-        uid = world._uid_of(body["id"])
+        uid = world.uid_of(body["id"])
         if world.held == body["id"]:
             continue
         lo, hi = pybullet.getAABB(uid, -1, physicsClientId=c)

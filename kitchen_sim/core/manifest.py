@@ -8,14 +8,31 @@ file and the field.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
-from kitchen_sim.actions import to_action
-from kitchen_sim.compiler import MANIFEST, MANIFEST_VERSION
-from kitchen_sim.errors import SceneError
-from kitchen_sim.snapshots import is_number
-from kitchen_sim.vocabulary import PROPERTIES, TYPE_INFO
+from kitchen_sim.core.actions import to_action
+from kitchen_sim.core.errors import SceneError
+from kitchen_sim.core.vocabulary import PROPERTIES, TYPE_INFO
+
+MANIFEST = "scene.json"
+"""The manifest's file name inside a scene directory."""
+MANIFEST_VERSION = 1
+"""The manifest format this code reads and the compiler writes."""
+
+
+def is_number(value: Any) -> bool:
+    """Return whether a JSON value is a finite number (true and false are not numbers).
+
+    Args:
+        value: The value.
+
+    Returns:
+        True for a finite int or float.
+    """
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
 
 _BODY_FIELDS: dict[str, tuple[type | tuple[type, ...], str]] = {
     "id": (str, "a string"),

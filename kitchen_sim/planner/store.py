@@ -30,14 +30,14 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any
 
-from kitchen_sim.actions import Actions, to_action
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.files import write_text_atomically
-from kitchen_sim.kitchens import display_name, resolve_scene
-from kitchen_sim.manifest import read_manifest
-from kitchen_sim.paths import assets_dir
-from kitchen_sim.planner import DEFAULT_MAX_STATES, Plan, plan
-from kitchen_sim.world import Pose
+from kitchen_sim.core.actions import Actions, to_action
+from kitchen_sim.core.files import write_text_atomically
+from kitchen_sim.core.manifest import read_manifest
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.core.paths import assets_dir
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.planner.search import DEFAULT_MAX_STATES, Plan, plan
+from kitchen_sim.scenes import display_name, resolve_scene
 
 PLAN_FORMAT = 1
 """The format of a stored plan; a file of another format is ignored."""
@@ -45,7 +45,9 @@ MDP_PARAMETERS = ("fov", "visibility_distance", "reach_distance", "interaction_t
 """The `KitchenEnv` arguments besides the scene and the task that change its transitions."""
 RUN_PLANS = "plans"
 """The directory of a run that holds the plans it was trained against, one ``<kitchen>.json`` each."""
-_PACKAGE = Path(__file__).resolve().parent
+_PACKAGE = Path(__file__).resolve().parent.parent
+_MDP_PACKAGES = ("core", "sim", "env", "planner")
+"""The subpackages whose code makes the MDP; the CLI, media and episodes only present its answers."""
 
 
 def cache_dir() -> Path:
@@ -69,11 +71,10 @@ def _hash_files(digest: Any, root: Path, paths: Sequence[Path]) -> None:
 def _code_digest() -> str:
     """The digest of what the MDP is made of besides the scene: the simulator's modules, the robot and PyBullet.
 
-    The modules at the package's top level hold the world, the env and the planner; the CLI beneath
-    it only presents their answers, so editing it keeps the cache.
+    Editing a module outside `_MDP_PACKAGES` keeps the cache.
     """
     digest = hashlib.sha256()
-    _hash_files(digest, _PACKAGE, list(_PACKAGE.glob("*.py")))
+    _hash_files(digest, _PACKAGE, [f for name in _MDP_PACKAGES for f in (_PACKAGE / name).glob("*.py")])
     robot = assets_dir() / "robot"
     _hash_files(digest, robot, list(robot.rglob("*")))
     digest.update(metadata.version("pybullet").encode())
@@ -236,7 +237,7 @@ def optimal_plan(
     use_cache: bool = True,
     **parameters: Any,
 ) -> Plan:
-    """Return a kitchen's optimal plan (`kitchen_sim.planner.plan`), from the plan cache when it holds one.
+    """Return a kitchen's optimal plan (`kitchen_sim.planner.search.plan`), from the plan cache when it holds one.
 
     Args:
         kitchen: A kitchen name, spec path or scene directory, or a `KitchenEnv`, whose task and

@@ -1,7 +1,7 @@
 """Settling a dropped object: a short fixed-step simulation in which it is the only body that moves.
 
-The solver runs its full iteration count (`kitchen_sim.bullet.configure`) and bodies at rest pair
-with nothing (`kitchen_sim.bodies`), so where a falling body lands on rigid bodies depends on the
+The solver runs its full iteration count (`kitchen_sim.sim.bullet.configure`) and bodies at rest pair
+with nothing (`kitchen_sim.sim.bodies`), so where a falling body lands on rigid bodies depends on the
 bodies it touches and their places, not on what else is in the client, nor on the drops before it;
 a multibody needs more (below). In a kitchen with openable bodies, drops settle in clients of their
 own (`SettlingClient`), not in the world's:
@@ -28,9 +28,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from kitchen_sim.bodies import DOOR_LINK, GROUP_MOVABLE, MASK_FALLING, MASK_RESTING, load_scene
-from kitchen_sim.bullet import configure, connect, pybullet
-from kitchen_sim.errors import SceneError
+from kitchen_sim.core.errors import SceneError
+from kitchen_sim.sim.bodies import DOOR_LINK, GROUP_MOVABLE, MASK_FALLING, MASK_RESTING, load_scene
+from kitchen_sim.sim.bullet import configure, connect, pybullet
 
 SETTLE_STEPS = 24
 SETTLE_DT = 1.0 / 120.0
@@ -78,7 +78,7 @@ def settle(client: int, uid: int, release: BodyPose) -> BodyPose:
 class SettlingClient:
     """A headless client for settling drops: the kitchen without its openable bodies, or a fresh world.
 
-    It loads the same bodies in the same order as the world (`kitchen_sim.bodies.load_scene`), but
+    It loads the same bodies in the same order as the world (`kitchen_sim.sim.bodies.load_scene`), but
     the openable ones unless ``fresh``; a fresh one is reset and loaded again before every drop but
     its first (see the module docstring), so it reads the scene's files each time. Before each drop
     it takes the world's robot pose, movable bodies' poses and door angles.

@@ -11,11 +11,12 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from kitchen_sim.actions import ACTIONS, CAPABILITY, INTERACTION_ACTIONS, Actions, to_action
-from kitchen_sim.encoding import encode, obs_size
-from kitchen_sim.mdp import REWARD_MODES, START_MODES, TARGET_RULES, valid_gamma
-from kitchen_sim.visibility import HEADING_VECTORS, Percept
-from kitchen_sim.world import KitchenWorld, Outcome, Pose
+from kitchen_sim.core.actions import ACTIONS, CAPABILITY, INTERACTION_ACTIONS, Actions, to_action
+from kitchen_sim.core.mdp import REWARD_MODES, START_MODES, TARGET_RULES, Pose, valid_gamma
+from kitchen_sim.core.visibility import HEADING_VECTORS, Percept
+from kitchen_sim.env.encoding import encode, obs_size
+from kitchen_sim.sim.camera import camera_frame
+from kitchen_sim.sim.world import KitchenWorld, Outcome
 
 POSITION_BOUND = 100.0
 """Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
@@ -105,7 +106,7 @@ class KitchenEnv(gymnasium.Env):
     | 277-282 | current sub-goal's action, one-hot over the six interaction actions | {0, 1} |
     | 283-300 | current sub-goal's object type, one-hot | {0, 1} |
 
-    `kitchen_sim.encoding.index_table(mode)` lists every index by name.
+    `kitchen_sim.env.encoding.index_table(mode)` lists every index by name.
 
     ## Rewards
     ``reward="paper"`` (default) is Figure 1 of the paper, checked in this order: -1 if the action
@@ -290,7 +291,7 @@ class KitchenEnv(gymnasium.Env):
 
         Raises:
             ValueError: If the snapshot is from another version or kitchen, or malformed or at odds
-                with itself (`kitchen_sim.snapshots`); the env is then left as it was.
+                with itself (`kitchen_sim.sim.snapshots`); the env is then left as it was.
         """
         if not isinstance(state, dict) or state.get("version") != STATE_VERSION:
             found = state.get("version") if isinstance(state, dict) else state
@@ -586,8 +587,6 @@ class KitchenEnv(gymnasium.Env):
         """
         if self.render_mode != "rgb_array":
             return None
-        from kitchen_sim.render import camera_frame
-
         return camera_frame(self.world)
 
     def close(self) -> None:

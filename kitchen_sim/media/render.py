@@ -21,19 +21,17 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from kitchen_sim.bullet import pybullet
-from kitchen_sim.files import ordinary_mode, write_bytes_atomically
-from kitchen_sim.visibility import HEADING_VECTORS
-from kitchen_sim.world import ROBOT_RADIUS, KitchenWorld, Pose
+from kitchen_sim.core.files import ordinary_mode, write_bytes_atomically
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.core.visibility import HEADING_VECTORS
+from kitchen_sim.sim.bullet import pybullet
+from kitchen_sim.sim.camera import CAMERA_SIZE, camera_frame, rgba_to_rgb
+from kitchen_sim.sim.world import ROBOT_RADIUS, KitchenWorld
 
-CAMERA_SIZE = (320, 240)
-"""Width and height of the robot camera view, in pixels."""
 TOP_SIZE = 240
 """Side of the square top-down view, in pixels."""
 CAPTION_HEIGHT = 30
 """Height of the caption strip under each composed frame, in pixels."""
-NEAR, FAR = 0.08, 20.0
-"""Clip planes in metres; the near plane clears the robot's own camera housing (5 cm ahead of the eye)."""
 TOP_HEIGHT = 25.0
 """Metres above the floor of the top-down camera: far enough that its perspective is nearly orthographic."""
 MARGIN = 0.3
@@ -43,36 +41,6 @@ HIDDEN = (-100.0, -100.0, -10.0)
 END_HOLD = 2.0
 """Seconds a video's last frame stays up: it shows how the episode ended ("task complete"), which
 at the ordinary frame rate flashes by before a looping GIF starts again."""
-
-
-def _rgb(image: object, width: int, height: int) -> np.ndarray:
-    return np.asarray(image, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
-
-
-def camera_frame(world: KitchenWorld, size: tuple[int, int] = CAMERA_SIZE) -> np.ndarray:
-    """Render the robot camera's view at the world's current pose.
-
-    The horizontal field of view is the world's camera field of view; the vertical one follows
-    from the aspect ratio.
-
-    Args:
-        world: The world.
-        size: (width, height) in pixels.
-
-    Returns:
-        An (height, width, 3) uint8 image.
-    """
-    width, height = size
-    world.sync_robot()
-    eye = world.eye(world.pose)
-    fx, fy = HEADING_VECTORS[world.pose.heading]
-    view = pybullet.computeViewMatrix(eye.tolist(), [eye[0] + fx, eye[1] + fy, eye[2]], [0, 0, 1])
-    half = math.radians(world.camera.fov_deg) / 2
-    vertical = math.degrees(2 * math.atan(math.tan(half) * height / width))
-    projection = pybullet.computeProjectionMatrixFOV(vertical, width / height, NEAR, FAR)
-    image = pybullet.getCameraImage(width, height, view, projection, renderer=pybullet.ER_TINY_RENDERER,
-                                    flags=pybullet.ER_NO_SEGMENTATION_MASK, physicsClientId=world.client)
-    return _rgb(image[2], width, height)
 
 
 class TopDownView:
@@ -122,7 +90,7 @@ class TopDownView:
                                             flags=pybullet.ER_NO_SEGMENTATION_MASK, physicsClientId=c)
         finally:
             world.sync_robot()
-        return _rgb(image[2], self.size, self.size)
+        return rgba_to_rgb(image[2], self.size, self.size)
 
     def frame(self, pose: Pose | None = None) -> np.ndarray:
         """Render the view with the robot, its heading and its field of view drawn in.

@@ -6,6 +6,8 @@ benchmarks and the learner cannot drift apart.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 GRID = 0.25
 """Metres between neighbouring cells; a move is one cell, and every pose lies on this grid."""
 MAX_EPISODE_STEPS = 100
@@ -30,3 +32,22 @@ def valid_gamma(gamma: float) -> bool:
         Whether it is allowed.
     """
     return 0 < gamma <= 1
+
+
+class Pose(NamedTuple):
+    """A robot pose: a grid cell and a heading index (0 = +x, 1 = +y, 2 = -x, 3 = -y).
+
+    Attributes:
+        i: Cell index along x.
+        j: Cell index along y.
+        heading: Heading index.
+    """
+
+    i: int
+    j: int
+    heading: int
+
+    @property
+    def cell(self) -> tuple[int, int]:
+        """The grid cell (i, j)."""
+        return (self.i, self.j)

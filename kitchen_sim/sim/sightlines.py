@@ -15,9 +15,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kitchen_sim.bullet import pybullet
-from kitchen_sim.regions import MARGIN, Box
-from kitchen_sim.visibility import Camera, view_angle
+from kitchen_sim.core.regions import MARGIN, Box
+from kitchen_sim.core.visibility import Camera, view_angle
+from kitchen_sim.sim.bullet import pybullet
 
 RAY_OVERSHOOT = 0.02
 """Metres a visibility ray runs past its sample point, so a point on a surface counts as hit."""

@@ -55,15 +55,15 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from kitchen_sim.actions import ACTIONS, Actions
-from kitchen_sim.bodies import GROUP_STATIC
-from kitchen_sim.bullet import pybullet
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.errors import KitchenSimError
-from kitchen_sim.kitchens import is_spec_path
-from kitchen_sim.sightlines import RAY_OVERSHOOT
-from kitchen_sim.visibility import HEADING_VECTORS
-from kitchen_sim.world import Pose
+from kitchen_sim.core.actions import ACTIONS, Actions
+from kitchen_sim.core.errors import KitchenSimError
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.core.visibility import HEADING_VECTORS
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.scenes import is_spec_path
+from kitchen_sim.sim.bodies import GROUP_STATIC
+from kitchen_sim.sim.bullet import pybullet
+from kitchen_sim.sim.sightlines import RAY_OVERSHOOT
 
 DEFAULT_MAX_STATES = 400_000
 State = TypeVar("State", bound=Hashable)

@@ -12,9 +12,9 @@ from collections.abc import Iterable, Mapping
 
 import numpy as np
 
-from kitchen_sim.actions import INTERACTION_ACTIONS, Actions
-from kitchen_sim.mdp import OBS_MODES
-from kitchen_sim.vocabulary import IDX_TO_PROPERTY, IDX_TO_TYPE, OBJECT_TYPES, PROPERTIES, TYPE_TO_IDX
+from kitchen_sim.core.actions import INTERACTION_ACTIONS, Actions
+from kitchen_sim.core.mdp import OBS_MODES
+from kitchen_sim.core.vocabulary import IDX_TO_PROPERTY, IDX_TO_TYPE, OBJECT_TYPES, PROPERTIES, TYPE_TO_IDX
 
 N_TYPES = len(OBJECT_TYPES)
 N_PROPS = len(PROPERTIES)

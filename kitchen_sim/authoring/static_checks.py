@@ -1,55 +1,35 @@
-"""Validate a scene spec: every structural, geometric and semantic problem, each with its field path.
+"""The checks of a scene spec that need no physics: references, geometry and the task.
 
-Checks run in stages, and a later stage runs only when the earlier ones leave it something sound to
-work on:
-
-1. Structure (`kitchen_sim.spec`): unknown kinds, fields, types and values.
-2. References and geometry, from the spec alone: ``on``/``in``/``wall`` references, a room outline
-   that crosses itself, furniture that overlaps other furniture or reaches into a wall, wall-mounted
-   pieces that run past their wall, objects inside a wall, a start pose off the grid or outside the
-   room, and goal object types that are missing or cannot take their action.
-3. Physics, on the compiled scene loaded into PyBullet: objects sunk into or floating above the
-   surface below them, objects overlapping each other, a start pose in collision, doors whose swing
-   is blocked, and free floor that the robot cannot reach from its start (a warning).
-4. The planner, only when there is no error so far: a task it cannot complete is an error.
+They are the second stage of ``kitchen-sim scene validate`` (after the spec's own structure checks
+in `kitchen_sim.authoring.spec`): ``on``/``in``/``wall`` references, a room outline that crosses
+itself, furniture that overlaps other furniture or reaches into a wall, wall-mounted pieces that run
+past their wall, objects inside a wall, a start pose off the grid or outside the room, and goal
+object types that are missing or cannot take their action. `kitchen_sim.checks` runs the stages that
+need the compiled scene.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import tempfile
-from collections import deque
-from collections.abc import Iterable, Iterator, Mapping
-from dataclasses import dataclass, replace
-from pathlib import Path
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
-from kitchen_sim.actions import CAPABILITY as ACTION_CAPABILITY
-from kitchen_sim.bullet import pybullet
-from kitchen_sim.catalogue import CATALOGUE, surface_height
-from kitchen_sim.compiler import (
-    OPEN_ANGLE,
-    compile_files,
+from kitchen_sim.authoring.catalogue import CATALOGUE, surface_height
+from kitchen_sim.authoring.compiler import (
     footprint,
     grid_point,
-    swing_angles,
     wall_mount,
-    write_atomically,
 )
-from kitchen_sim.errors import SpecError
-from kitchen_sim.mdp import GRID
-from kitchen_sim.outline import point_in_outline
-from kitchen_sim.planner import DEFAULT_MAX_STATES
-from kitchen_sim.spec import FurnitureSpec, Problem, RobotSpec, SceneSpec, load_spec, spec_from_dict
-from kitchen_sim.vocabulary import TYPE_INFO
+from kitchen_sim.authoring.spec import FurnitureSpec, Problem, SceneSpec
+from kitchen_sim.core.actions import CAPABILITY as ACTION_CAPABILITY
+from kitchen_sim.core.errors import SpecError
+from kitchen_sim.core.mdp import GRID
+from kitchen_sim.core.outline import point_in_outline
+from kitchen_sim.core.vocabulary import TYPE_INFO
 
 TOLERANCE = 0.001
 """Metres two boxes may overlap, or a piece may reach past a wall, before it counts."""
-SINK_TOLERANCE = 0.002
-"""Metres an object may penetrate another body before it counts as sunk into it."""
-FLOAT_TOLERANCE = 0.005
-"""Metres of air under an object before it counts as floating (the compiler leaves 1 mm)."""
 DOOR_CLEARANCE = 0.065
 """Metres a closed door reaches in front of its piece: hinge offset plus door thickness."""
 
@@ -122,7 +102,7 @@ def counted(n: int, noun: str) -> str:
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
-class _Box(NamedTuple):
+class Box(NamedTuple):
     """An axis-aligned box in world coordinates, metres."""
 
     x0: float
@@ -132,106 +112,33 @@ class _Box(NamedTuple):
     y1: float
     z1: float
 
-    def overlaps(self, other: _Box) -> bool:
+    def overlaps(self, other: Box) -> bool:
+        """Whether the two boxes share more than `TOLERANCE` along every axis."""
         return (min(self.x1, other.x1) - max(self.x0, other.x0) > TOLERANCE
                 and min(self.y1, other.y1) - max(self.y0, other.y0) > TOLERANCE
                 and min(self.z1, other.z1) - max(self.z0, other.z0) > TOLERANCE)
 
-    def within_xy(self, other: _Box) -> bool:
+    def within_xy(self, other: Box) -> bool:
+        """Whether this box's footprint lies inside the other's, within `TOLERANCE`."""
         return (self.x0 >= other.x0 - TOLERANCE and self.y0 >= other.y0 - TOLERANCE
                 and self.x1 <= other.x1 + TOLERANCE and self.y1 <= other.y1 + TOLERANCE)
 
     def xy(self) -> str:
-        return f"({_m(self.x0)}, {_m(self.y0)})-({_m(self.x1)}, {_m(self.y1)})"
+        """The footprint as text, ``(x0, y0)-(x1, y1)`` in metres."""
+        return f"({metres(self.x0)}, {metres(self.y0)})-({metres(self.x1)}, {metres(self.y1)})"
 
 
-def _m(value: float) -> str:
+def metres(value: float) -> str:
+    """Format metres for a message: at most three decimals, no trailing zeros, never ``-0``."""
     text = f"{value:.3f}".rstrip("0").rstrip(".")
     return "0" if text == "-0" else text
-
-
-# -- entry points ------------------------------------------------------------------------------
-
-
-def validate_file(path: str | Path, *, plan: bool = True, max_states: int = DEFAULT_MAX_STATES) -> Report:
-    """Validate a spec file.
-
-    Args:
-        path: A ``.toml`` or ``.json`` spec.
-        plan: Whether to run the planner when every other check passes.
-        max_states: The planner's state budget.
-
-    Returns:
-        The report; an unreadable or unparsable file gives a report with one error.
-    """
-    path = Path(path)
-    try:
-        spec = load_spec(path)
-    except SpecError as exc:
-        return Report(str(path), _spec_error_problems(exc))
-    return validate_spec(spec, path.read_bytes(), plan=plan, max_states=max_states)
-
-
-def validate_data(data: Any, *, source: str | None = None, plan: bool = True,
-                  max_states: int = DEFAULT_MAX_STATES) -> Report:
-    """Validate a spec given as parsed TOML/JSON data (such as `kitchen_sim.authoring.Kitchen.to_dict`).
-
-    Args:
-        data: The parsed document.
-        source: A name for the spec in the report.
-        plan: Whether to run the planner when every other check passes.
-        max_states: The planner's state budget.
-
-    Returns:
-        The report.
-    """
-    try:
-        spec = spec_from_dict(data, source=source)
-    except SpecError as exc:
-        return Report(source or "<data>", _spec_error_problems(exc))
-    spec_bytes = json.dumps(data, sort_keys=True).encode()
-    return validate_spec(spec, spec_bytes, plan=plan, max_states=max_states)
-
-
-def validate_spec(spec: SceneSpec, spec_bytes: bytes = b"", *, plan: bool = True,
-                  max_states: int = DEFAULT_MAX_STATES) -> Report:
-    """Validate a parsed spec: references, geometry, physics and (optionally) the planner.
-
-    Args:
-        spec: The parsed spec.
-        spec_bytes: The spec file's bytes (hashed into the compiled manifest).
-        plan: Whether to run the planner when every other check passes.
-        max_states: The planner's state budget.
-
-    Returns:
-        The report.
-    """
-    name = spec.source or "<data>"
-    problems, sound = _static_checks(spec)
-    if not sound:
-        return Report(name, tuple(problems))
-    optimal = None
-    with tempfile.TemporaryDirectory(prefix="kitchen-sim-validate-") as tmp:
-        # An off-grid start is already reported; snapping it lets the physics checks still run.
-        start = spec.robot.start
-        snapped = replace(spec, robot=RobotSpec((_snap(start[0]), _snap(start[1])), spec.robot.heading))
-        try:
-            scene = write_atomically(compile_files(snapped, spec_bytes), Path(tmp) / "scene")
-        except SpecError as exc:
-            problems += _spec_error_problems(exc)
-            return Report(name, tuple(problems))
-        problems += _physics_checks(spec, scene, problems)
-        if plan and not any(p.severity == "error" for p in problems):
-            optimal, planning = _run_planner(scene, max_states)
-            problems += planning
-    return Report(name, tuple(problems), optimal)
 
 
 def blocking_problems(spec: SceneSpec) -> list[Problem]:
     """The errors that leave a spec without a sound task: the outline, the task, the start pose.
 
     A broken outline, a task no object of the kitchen can do, or a start off the grid or outside the
-    room. These need no physics, so `kitchen_sim.kitchens.resolve_scene` refuses a spec with any of
+    room. These need no physics, so `kitchen_sim.scenes.resolve_scene` refuses a spec with any of
     them when it loads it; problems of placement (furniture that overlaps, say) are left to
     ``kitchen-sim scene validate``.
 
@@ -248,8 +155,15 @@ def blocking_problems(spec: SceneSpec) -> list[Problem]:
     return [p for p in problems if p.severity == "error"]
 
 
-def _static_checks(spec: SceneSpec) -> tuple[list[Problem], bool]:
-    """The checks that need no physics, and whether the spec is sound enough (outline, references) to compile."""
+def static_checks(spec: SceneSpec) -> tuple[list[Problem], bool]:
+    """Run the checks that need no physics.
+
+    Args:
+        spec: The parsed spec.
+
+    Returns:
+        The problems found, and whether the spec is sound enough (outline, references) to compile.
+    """
     problems: list[Problem] = []
     problems += _check_outline(spec)
     problems += _check_task(spec)
@@ -265,7 +179,8 @@ def _static_checks(spec: SceneSpec) -> tuple[list[Problem], bool]:
     return problems, not refs
 
 
-def _spec_error_problems(exc: SpecError) -> tuple[Problem, ...]:
+def spec_error_problems(exc: SpecError) -> tuple[Problem, ...]:
+    """The problems a `SpecError` carries, or one problem made from its message."""
     problems = getattr(exc, "problems", None)
     if problems:
         return tuple(problems)
@@ -276,7 +191,8 @@ def _spec_error_problems(exc: SpecError) -> tuple[Problem, ...]:
     return (Problem(exc.field or "", message),)
 
 
-def _snap(value: float) -> float:
+def snap_to_grid(value: float) -> float:
+    """The grid coordinate nearest a coordinate in metres."""
     return round(value / GRID) * GRID
 
 
@@ -287,7 +203,7 @@ def _area(points: list[tuple[float, float]]) -> float:
     return 0.5 * abs(sum(a[0] * b[1] - b[0] * a[1] for a, b in zip(points, points[1:] + points[:1], strict=True)))
 
 
-def _area_inside(outline: tuple[tuple[float, float], ...], box: _Box) -> float:
+def _area_inside(outline: tuple[tuple[float, float], ...], box: Box) -> float:
     """Area of a rectangle that lies inside the outline (Sutherland-Hodgman: the clip window is convex)."""
     polygon = list(outline)
     for axis, bound, keep_above in ((0, box.x0, True), (0, box.x1, False), (1, box.y0, True), (1, box.y1, False)):
@@ -306,7 +222,8 @@ def _area_inside(outline: tuple[tuple[float, float], ...], box: _Box) -> float:
     return _area(polygon) if len(polygon) >= 3 else 0.0
 
 
-def _outside_room(spec: SceneSpec, box: _Box) -> bool:
+def outside_room(spec: SceneSpec, box: Box) -> bool:
+    """Whether more of the box's footprint than `TOLERANCE` allows lies outside the room's outline."""
     area = (box.x1 - box.x0) * (box.y1 - box.y0)
     return area - _area_inside(spec.room.outline, box) > TOLERANCE * max(box.x1 - box.x0, box.y1 - box.y0)
 
@@ -381,12 +298,12 @@ def _check_references(spec: SceneSpec) -> list[Problem]:
     return problems
 
 
-def _furniture_boxes(spec: SceneSpec) -> dict[str, _Box]:
+def _furniture_boxes(spec: SceneSpec) -> dict[str, Box]:
     """World boxes of every piece, placed as the compiler places them (references must be sound)."""
     furniture = {f.id: f for f in spec.furniture}
-    boxes: dict[str, _Box] = {}
+    boxes: dict[str, Box] = {}
 
-    def place(f: FurnitureSpec) -> _Box:
+    def place(f: FurnitureSpec) -> Box:
         if f.id in boxes:
             return boxes[f.id]
         entry = CATALOGUE[f.kind]
@@ -404,7 +321,7 @@ def _furniture_boxes(spec: SceneSpec) -> dict[str, _Box]:
                 base = furniture[f.on]
                 z0 = place(base).z0 + surface_height(base.kind, base.size)
             z1 = z0 + h
-        boxes[f.id] = _Box(x0, y0, z0, x1, y1, z1)
+        boxes[f.id] = Box(x0, y0, z0, x1, y1, z1)
         return boxes[f.id]
 
     for f in spec.furniture:
@@ -412,7 +329,7 @@ def _furniture_boxes(spec: SceneSpec) -> dict[str, _Box]:
     return boxes
 
 
-def _door_box(f: FurnitureSpec, box: _Box) -> _Box:
+def _door_box(f: FurnitureSpec, box: Box) -> Box:
     fx, fy = _FACING_VECTOR[f.facing]
     reach = DOOR_CLEARANCE
     if fx > 0:
@@ -424,7 +341,7 @@ def _door_box(f: FurnitureSpec, box: _Box) -> _Box:
     return box._replace(y0=box.y0 - reach, y1=box.y0)
 
 
-def _check_furniture(spec: SceneSpec, boxes: Mapping[str, _Box]) -> list[Problem]:
+def _check_furniture(spec: SceneSpec, boxes: Mapping[str, Box]) -> list[Problem]:
     if not boxes:
         return []
     problems = []
@@ -441,16 +358,16 @@ def _check_furniture(spec: SceneSpec, boxes: Mapping[str, _Box]) -> list[Problem
                 problems.append(Problem(f"{where}.at", f"a {f.kind} {f.size[0]:g} m wide at {at:g} m runs past the "
                                                        f"end of wall {f.wall} ({length:g} m long)"))
             if box.z0 < -TOLERANCE or box.z1 > spec.room.wall_height + TOLERANCE:
-                problems.append(Problem(f"{where}.height", f"spans {_m(box.z0)}-{_m(box.z1)} m, outside the wall "
-                                                           f"(0-{spec.room.wall_height:g} m high)"))
-        elif _outside_room(spec, box):
+                problems.append(Problem(f"{where}.height", f"spans {metres(box.z0)}-{metres(box.z1)} m, "
+                                                           f"outside the wall (0-{spec.room.wall_height:g} m high)"))
+        elif outside_room(spec, box):
             problems.append(Problem(f"{where}.center", f"footprint {box.xy()} reaches into a wall or outside "
                                                        "the room outline"))
         if f.on is not None and not box.within_xy(boxes[f.on]):
             problems.append(Problem(f"{where}.center", f"footprint {box.xy()} overhangs its support {f.on!r} "
                                                        f"{boxes[f.on].xy()}"))
         if box.z1 > spec.room.wall_height + TOLERANCE and entry.placement != "wall":
-            problems.append(Problem(f"{where}.size", f"top at {_m(box.z1)} m is above the walls "
+            problems.append(Problem(f"{where}.size", f"top at {metres(box.z1)} m is above the walls "
                                                      f"({spec.room.wall_height:g} m)"))
     for a, (k, f) in enumerate(pieces):
         for m, g in pieces[a + 1:]:
@@ -467,7 +384,7 @@ def _check_furniture(spec: SceneSpec, boxes: Mapping[str, _Box]) -> list[Problem
             if g.id != f.id and door.overlaps(boxes[g.id]):
                 problems.append(Problem(f"furniture[{k}].facing", f"the closed door of {f.id!r} overlaps {g.id!r} "
                                                                   f"(furniture[{m}])"))
-        if _outside_room(spec, door):
+        if outside_room(spec, door):
             problems.append(Problem(f"furniture[{k}].facing", f"the door of {f.id!r} faces into a wall"))
     return problems
 
@@ -479,7 +396,8 @@ def _object_half(kind: str) -> tuple[float, float]:
     return info.size[0] / 2, info.size[1] / 2
 
 
-def _object_field(spec: SceneSpec, k: int) -> str:
+def object_field(spec: SceneSpec, k: int) -> str:
+    """The field path that places object ``k``: its ``position``, or its ``at``."""
     return f"objects[{k}].{'position' if spec.objects[k].position is not None else 'at'}"
 
 
@@ -491,9 +409,9 @@ def _check_objects_in_room(spec: SceneSpec) -> list[Problem]:
             continue
         x, y = o.position[0], o.position[1]
         hx, hy = _object_half(o.type)
-        if _outside_room(spec, _Box(x - hx, y - hy, 0.0, x + hx, y + hy, 0.0)):
-            problems.append(Problem(f"objects[{k}].position", f"{o.id!r} at ({_m(x)}, {_m(y)}) is inside a wall or "
-                                                              "outside the room"))
+        if outside_room(spec, Box(x - hx, y - hy, 0.0, x + hx, y + hy, 0.0)):
+            problems.append(Problem(f"objects[{k}].position",
+                                    f"{o.id!r} at ({metres(x)}, {metres(y)}) is inside a wall or outside the room"))
     return problems
 
 
@@ -502,7 +420,7 @@ def _check_start(spec: SceneSpec) -> list[Problem]:
     problems = []
     if grid_point(x, y) is None:
         problems.append(Problem("robot.start", f"[{x:g}, {y:g}] is off the {GRID:g} m grid (nearest grid point: "
-                                               f"[{_snap(x):g}, {_snap(y):g}])"))
+                                               f"[{snap_to_grid(x):g}, {snap_to_grid(y):g}])"))
     if not point_in_outline(spec.room.outline, x, y):
         problems.append(Problem("robot.start", f"[{x:g}, {y:g}] lies outside the room outline"))
     return problems
@@ -535,195 +453,3 @@ def _check_task(spec: SceneSpec) -> list[Problem]:
     return problems
 
 
-# -- physics on the compiled scene -------------------------------------------------------------
-
-
-def _physics_checks(spec: SceneSpec, scene: Path, earlier: Iterable[Problem]) -> list[Problem]:
-    from kitchen_sim.world import PARK, KitchenWorld
-
-    earlier_list = list(earlier)
-    reported = {p.field for p in earlier_list}
-    world = KitchenWorld(scene)
-    try:
-        c = world.client
-        label: dict[int, str] = {world.room: "a wall or the floor", world.robot: "the robot"}
-        for f in spec.furniture:
-            label[world._uid_of(f.id)] = repr(f.id)
-            if f.kind == "sink":
-                label[world._uid_of(f"{f.id}-faucet")] = f"the faucet of {f.id!r}"
-        object_uid = {o.id: world._uid_of(o.id) for o in spec.objects}
-        for o in spec.objects:
-            label[object_uid[o.id]] = repr(o.id)
-        problems: list[Problem] = []
-        problems += _check_placed_objects_in_room(spec, c, object_uid, reported)
-        reported |= {p.field for p in problems}
-        problems += _check_object_contacts(spec, world, label, object_uid, reported)
-        reported |= {p.field for p in problems}
-        problems += _check_object_support(spec, c, label, object_uid, reported, PARK)
-        problems += _check_start_collision(world, label)
-        problems += _check_doors(spec, world, label)
-        problems += _check_floor_split(spec, world, [*earlier_list, *problems])
-        return problems
-    finally:
-        world.close()
-
-
-def _unreported_objects(spec: SceneSpec, reported: set[str]) -> Iterator[tuple[int, Any, str]]:
-    """Yield ``(index, object, field path)`` for each object with no problem reported yet."""
-    for k, o in enumerate(spec.objects):
-        field = _object_field(spec, k)
-        if field not in reported:
-            yield k, o, field
-
-
-def _check_placed_objects_in_room(spec: SceneSpec, c: int, object_uid: Mapping[str, int],
-                                  reported: set[str]) -> list[Problem]:
-    """Objects placed ``on``/``in`` a receptacle that the compiler put (partly) inside a wall."""
-    problems = []
-    for _, o, field in _unreported_objects(spec, reported):
-        if o.position is not None:
-            continue
-        lo, hi = pybullet.getAABB(object_uid[o.id], -1, physicsClientId=c)
-        if _outside_room(spec, _Box(lo[0], lo[1], lo[2], hi[0], hi[1], hi[2])):
-            x, y = (lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2
-            problems.append(Problem(field, f"{o.id!r} at ({_m(x)}, {_m(y)}) on {o.on or o.inside!r} is inside a "
-                                           "wall or outside the room"))
-    return problems
-
-
-def _penetration(c: int, a: int, b: int) -> float:
-    points = pybullet.getClosestPoints(a, b, 0.0, physicsClientId=c)
-    return min((p[8] for p in points), default=math.inf)
-
-
-def _check_object_contacts(spec: SceneSpec, world: Any, label: Mapping[int, str], object_uid: Mapping[str, int],
-                           reported: set[str]) -> list[Problem]:
-    c = world.client
-    problems = []
-    for k, o, field in _unreported_objects(spec, reported):
-        uid = object_uid[o.id]
-        lo, hi = pybullet.getAABB(uid, -1, physicsClientId=c)
-        near = sorted({b for b, _ in pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ()} - {uid})
-        for other in near:
-            if other == world.robot:
-                continue
-            depth = _penetration(c, uid, other)
-            if depth >= -SINK_TOLERANCE:
-                continue
-            if other in object_uid.values():
-                m = next(j for j, p in enumerate(spec.objects) if object_uid[p.id] == other)
-                if m > k:
-                    continue
-                problems.append(Problem(field, f"{o.id!r} overlaps {spec.objects[m].id!r} (objects[{m}]) by "
-                                               f"{_m(-depth)} m"))
-            else:
-                where = "the floor" if other == world.room else label[other]
-                problems.append(Problem(field, f"{o.id!r} is sunk {_m(-depth)} m into {where}"))
-    return problems
-
-
-def _check_object_support(spec: SceneSpec, c: int, label: Mapping[int, str], object_uid: Mapping[str, int],
-                          reported: set[str], park: tuple[float, float, float]) -> list[Problem]:
-    """Cast a ray down from each object's base, with the object moved out of the way, to find its surface."""
-    problems = []
-    for _, o, field in _unreported_objects(spec, reported):
-        uid = object_uid[o.id]
-        pos, quat = pybullet.getBasePositionAndOrientation(uid, physicsClientId=c)
-        lo, _ = pybullet.getAABB(uid, -1, physicsClientId=c)
-        pybullet.resetBasePositionAndOrientation(uid, park, quat, physicsClientId=c)
-        hit = pybullet.rayTestBatch([[pos[0], pos[1], lo[2] + SINK_TOLERANCE]], [[pos[0], pos[1], -1.0]],
-                                    physicsClientId=c)[0]
-        pybullet.resetBasePositionAndOrientation(uid, pos, quat, physicsClientId=c)
-        if hit[0] < 0:
-            problems.append(Problem(field, f"{o.id!r} has nothing below it"))
-            continue
-        gap = lo[2] - hit[3][2]
-        if gap > FLOAT_TOLERANCE:
-            below = "the floor" if hit[3][2] <= TOLERANCE else label.get(hit[0], "something")
-            problems.append(Problem(field, f"{o.id!r} floats {gap:.2f} m above {below} (its base is at "
-                                           f"z = {lo[2]:.2f} m, the surface at z = {hit[3][2]:.2f} m)"))
-    return problems
-
-
-def _check_start_collision(world: Any, label: Mapping[int, str]) -> list[Problem]:
-    c = world.client
-    world.sync_robot()
-    hits = []
-    for uid in sorted(label):
-        if uid != world.robot and pybullet.getClosestPoints(world.robot, uid, 0.0, physicsClientId=c):
-            hits.append(label[uid])
-    if not hits:
-        return []
-    x, y = world.cell_xy(world.start_pose.cell)
-    return [Problem("robot.start", f"the robot (radius 0.2 m) at [{x:g}, {y:g}] collides with {', '.join(hits)}")]
-
-
-def _check_doors(spec: SceneSpec, world: Any, label: Mapping[int, str]) -> list[Problem]:
-    """Warn about doors that cannot swing fully open, whatever the robot does."""
-    c = world.client
-    problems = []
-    for k, f in enumerate(spec.furniture):
-        if not CATALOGUE[f.kind].openable:
-            continue
-        obj = world.objects[f.id]
-        start = pybullet.getJointState(obj.uid, obj.door_joint, physicsClientId=c)[0]
-        blocked: set[str] = set()
-        for angle in swing_angles(0.0, OPEN_ANGLE):
-            pybullet.resetJointState(obj.uid, obj.door_joint, angle, physicsClientId=c)
-            lo, hi = pybullet.getAABB(obj.uid, obj.door_joint, physicsClientId=c)
-            for other, _ in pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ():
-                if other in (obj.uid, world.robot) or other not in label:
-                    continue
-                points = pybullet.getClosestPoints(obj.uid, other, 0.0, linkIndexA=obj.door_joint, physicsClientId=c)
-                if any(p[8] < -SINK_TOLERANCE for p in points):
-                    blocked.add("a wall" if other == world.room else label[other])
-        pybullet.resetJointState(obj.uid, obj.door_joint, start, physicsClientId=c)
-        if blocked:
-            other_side = "left" if f.hinge == "right" else "right"
-            problems.append(Problem(f"furniture[{k}].hinge", f"the door of {f.id!r} cannot swing fully open: it hits "
-                                                             f"{', '.join(sorted(blocked))} (try hinge = "
-                                                             f"{other_side!r} or move it)", "warning"))
-    return problems
-
-
-def _check_floor_split(spec: SceneSpec, world: Any, earlier: list[Problem]) -> list[Problem]:
-    # A start outside the room would flood-fill the unbounded outside, so it is not attempted.
-    if any(p.field == "robot.start" for p in earlier):
-        return []
-    outline = spec.room.outline
-    xs = [p[0] for p in outline]
-    ys = [p[1] for p in outline]
-    cells = [(i, j) for i in range(math.floor(min(xs) / GRID), math.ceil(max(xs) / GRID) + 1)
-             for j in range(math.floor(min(ys) / GRID), math.ceil(max(ys) / GRID) + 1)
-             if point_in_outline(outline, i * GRID, j * GRID)]
-    free = {cell for cell in cells if not world.collides_static(cell)}
-    reachable = world.flood_fill(world.collides_static)
-    stranded = free - reachable
-    problems = []
-    while stranded:
-        seed = min(stranded)
-        part = {seed}
-        queue = deque([seed])
-        while queue:
-            i, j = queue.popleft()
-            for nxt in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
-                if nxt in stranded and nxt not in part:
-                    part.add(nxt)
-                    queue.append(nxt)
-        stranded -= part
-        cx = sum(i for i, _ in part) / len(part) * GRID
-        cy = sum(j for _, j in part) / len(part) * GRID
-        problems.append(Problem("room", f"the floor is split: {len(part)} free cell{'s' if len(part) > 1 else ''} "
-                                        f"around ({_m(cx)}, {_m(cy)}) cannot be reached from robot.start",
-                                "warning"))
-    return problems
-
-
-def _run_planner(scene: Path, max_states: int) -> tuple[int | None, list[Problem]]:
-    from kitchen_sim.planner import PlanningError, plan
-
-    try:
-        result = plan(str(scene), max_states=max_states)
-    except PlanningError as exc:
-        return None, [Problem("task", f"the planner cannot complete the task: {exc}")]
-    return result.length, []

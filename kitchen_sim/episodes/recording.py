@@ -23,15 +23,15 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from kitchen_sim.actions import ACTIONS, Actions, to_action
-from kitchen_sim.errors import CheckpointError, EpisodeError, KitchenSimError, UnknownKitchenError
-from kitchen_sim.files import check_writable, write_text_atomically
-from kitchen_sim.kitchens import BUNDLED, display_name, is_spec_path, resolve_scene
-from kitchen_sim.mdp import MAX_EPISODE_STEPS, START_MODES
+from kitchen_sim.core.actions import ACTIONS, Actions, to_action
+from kitchen_sim.core.errors import EpisodeError, KitchenSimError, UnknownKitchenError
+from kitchen_sim.core.files import check_writable, write_text_atomically
+from kitchen_sim.core.mdp import MAX_EPISODE_STEPS, START_MODES
+from kitchen_sim.scenes import BUNDLED, display_name, is_spec_path, resolve_scene
 
 if TYPE_CHECKING:
-    from kitchen_sim.env import KitchenEnv
-    from kitchen_sim.world import Pose
+    from kitchen_sim.core.mdp import Pose
+    from kitchen_sim.env.kitchen_env import KitchenEnv
 
 FORMAT = "kitchen_sim.episode"
 FORMAT_VERSION = 1
@@ -147,44 +147,8 @@ class RunPolicy:
     max_steps: int = MAX_EPISODE_STEPS
 
 
-def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
-    """Load a run's greedy policy for a kitchen, through the learner's ``agent.policy.load_policy``.
-
-    torch is imported here, never when kitchen_sim is imported.
-
-    Args:
-        run_dir: The run directory.
-        kitchen: A kitchen of the run: its short name, or the spec path it was trained on.
-
-    Returns:
-        The policy, its checkpoint and the run's env settings.
-
-    Raises:
-        KitchenSimError: If the learner package is not installed.
-        CheckpointError: If the kitchen is not in the run or its checkpoint is bad.
-    """
-    try:
-        from agent import require_train_extra
-    except ModuleNotFoundError as exc:
-        raise KitchenSimError(f"{run_dir}: recording a trained policy needs the learner package 'agent' "
-                              f"({exc.name} is missing)") from None
-    require_train_extra(f"{run_dir}: recording a trained policy")
-    from agent.policy import load_policy
-    from agent.rundir import kitchen_names, policy_path, read_config
-    config = read_config(run_dir)
-    scenes = dict(zip(kitchen_names(config), config.kitchens, strict=True))
-    name = str(kitchen)
-    if name not in scenes:
-        # A path must be the very spec or scene the run trained on, not another of the same file name.
-        where = Path(name).resolve()
-        name = next((short for short, scene in scenes.items()
-                     if scene not in BUNDLED and Path(scene).resolve() == where), "")
-        if not name:
-            raise CheckpointError(f"{run_dir}: {kitchen} is not a kitchen of this run (it trained on "
-                                  f"{', '.join(config.kitchens)})")
-    act = load_policy(run_dir, name)
-    return RunPolicy(act, policy_path(run_dir, config, name), str(scenes[name]),
-                     {"obs_mode": config.obs_mode}, int(config.max_steps))
+RunLoader = Callable[[str, str], RunPolicy]
+"""Loads a run directory's policy for one of its kitchens: ``(run_dir, kitchen) -> RunPolicy``."""
 
 
 def policy_source(checkpoint: str | os.PathLike[str], run_dir: str | os.PathLike[str] | None = None) -> dict[str, Any]:
@@ -225,7 +189,7 @@ def kitchen_env(kitchen: str | os.PathLike[str] | Any, env_config: dict[str, Any
     Returns:
         The unwrapped env.
     """
-    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.env.kitchen_env import KitchenEnv
 
     if isinstance(getattr(kitchen, "unwrapped", None), KitchenEnv):
         return kitchen.unwrapped
@@ -320,7 +284,7 @@ def run_episode(
     name = display_name(env.config["scene"])
     renderer = None
     if frames is not None:
-        from kitchen_sim.render import FrameRenderer
+        from kitchen_sim.media.render import FrameRenderer
 
         renderer = FrameRenderer(env.world, top_down=top_down)
     obs, info = env.reset(seed=seed, options={"start": start})
@@ -598,7 +562,7 @@ def episode_env(episode: dict[str, Any], where: str = "episode") -> KitchenEnv:
         raise EpisodeError(f"{where}: env.scene: {exc}") from None
     except KitchenSimError as exc:
         raise EpisodeError(f"{where}: env.scene: kitchen {episode['kitchen']!r} cannot be loaded: {exc}") from None
-    from kitchen_sim.env import KitchenEnv
+    from kitchen_sim.env.kitchen_env import KitchenEnv
 
     try:
         # The task the episode was recorded under, which may override the kitchen's own.
@@ -655,7 +619,7 @@ def rerun(episode: dict[str, Any], env: KitchenEnv, *, policy: Policy | None = N
 
 
 def source_policy(episode: dict[str, Any], env: KitchenEnv, *, force: bool = False,
-                  where: str = "episode") -> Policy:
+                  where: str = "episode", load_run: RunLoader | None = None) -> Policy:
     """Rebuild the policy that recorded an episode: the same checkpoint, the planner, or the seeded random policy.
 
     Args:
@@ -663,6 +627,8 @@ def source_policy(episode: dict[str, Any], env: KitchenEnv, *, force: bool = Fal
         env: The env it will act in (the planner plans in it).
         force: Accept a checkpoint whose sha256 differs from the recorded one.
         where: The file name, for messages.
+        load_run: Loads a run directory's policy, for a source that is a trained policy (the
+            learner's ``agent.policy.load_run_policy``; the simulator does not import the learner).
 
     Returns:
         The policy.
@@ -676,7 +642,7 @@ def source_policy(episode: dict[str, Any], env: KitchenEnv, *, force: bool = Fal
             raise EpisodeError(f"{where}: source.seed: expected a non-negative integer for a random policy")
         return random_policy(source["seed"])
     if source["kind"] == "planner":
-        from kitchen_sim.planner import plan
+        from kitchen_sim.planner.search import plan
 
         return planner_policy(plan(env).actions)
     checkpoint, run_dir = source.get("checkpoint"), source.get("run_dir")
@@ -687,7 +653,10 @@ def source_policy(episode: dict[str, Any], env: KitchenEnv, *, force: bool = Fal
     if file_sha256(checkpoint) != source.get("sha256") and not force:
         raise EpisodeError(f"{where}: source.checkpoint: {checkpoint} changed since recording (sha256 differs); "
                            "pass --force to compare the new policy")
-    return load_run_policy(run_dir, episode["kitchen"]).act
+    if load_run is None:
+        raise EpisodeError(f"{where}: source: replaying a trained policy needs its loader (the learner's "
+                           "agent.policy.load_run_policy)")
+    return load_run(run_dir, episode["kitchen"]).act
 
 
 def compare_episodes(recorded: dict[str, Any], replayed: dict[str, Any], *, actions: bool = False) -> dict[str, Any]:
@@ -723,7 +692,7 @@ def compare_episodes(recorded: dict[str, Any], replayed: dict[str, Any], *, acti
 
 
 def replay(episode: dict[str, Any], *, force: bool = False, policy: bool = False,
-           where: str = "episode") -> dict[str, Any]:
+           where: str = "episode", load_run: RunLoader | None = None) -> dict[str, Any]:
     """Re-run an episode in a fresh env and compare every recorded field.
 
     Args:
@@ -732,6 +701,7 @@ def replay(episode: dict[str, Any], *, force: bool = False, policy: bool = False
         policy: Let the recorded source choose the actions again (see `source_policy`) and compare
             them too, instead of replaying the recorded actions.
         where: The file name, for messages.
+        load_run: Loads a run directory's policy (see `source_policy`).
 
     Returns:
         The `compare_episodes` result, with ``"scene_changed"`` added.
@@ -742,27 +712,29 @@ def replay(episode: dict[str, Any], *, force: bool = False, policy: bool = False
     env = episode_env(episode, where)
     try:
         changed = check_scene(episode, env, force=force, where=where)
-        actor = source_policy(episode, env, force=force, where=where) if policy else None
+        actor = source_policy(episode, env, force=force, where=where, load_run=load_run) if policy else None
         replayed = rerun(episode, env, policy=actor)
         return {**compare_episodes(episode, replayed, actions=policy), "scene_changed": changed}
     finally:
         env.close()
 
 
-def replay_file(path: str | os.PathLike[str], *, force: bool = False, policy: bool = False) -> dict[str, Any]:
+def replay_file(path: str | os.PathLike[str], *, force: bool = False, policy: bool = False,
+                load_run: RunLoader | None = None) -> dict[str, Any]:
     """Load an episode file and replay it (see `replay`).
 
     Args:
         path: The episode file.
         force: Compare even though the scene changed.
         policy: Let the recorded source choose the actions again.
+        load_run: Loads a run directory's policy (see `source_policy`).
 
     Returns:
         The comparison, with ``"file"`` and ``"kitchen"`` added.
     """
     episode = load_episode(path)
     return {"file": str(path), "kitchen": episode["kitchen"],
-            **replay(episode, force=force, policy=policy, where=str(path))}
+            **replay(episode, force=force, policy=policy, where=str(path), load_run=load_run)}
 
 
 # -- maps and the evaluate hook ----------------------------------------------------------------------
@@ -777,7 +749,7 @@ def optimal_poses(episode: dict[str, Any]) -> tuple[Pose, ...]:
     Returns:
         The poses, start first; empty for the ``goal`` target rule or an unsolvable kitchen.
     """
-    from kitchen_sim.planner import PlanningError, plan
+    from kitchen_sim.planner.search import PlanningError, plan
 
     if episode["env"].get("interaction_target") != "nearest":
         return ()
@@ -804,9 +776,9 @@ def draw_episode_map(env: KitchenEnv, episode: dict[str, Any], out: str | os.Pat
     Returns:
         The path written.
     """
-    from kitchen_sim.files import write_bytes_atomically
-    from kitchen_sim.maps import draw_map
-    from kitchen_sim.world import Pose
+    from kitchen_sim.core.files import write_bytes_atomically
+    from kitchen_sim.core.mdp import Pose
+    from kitchen_sim.media.maps import draw_map
 
     out = Path(out)
     if not overwrite and out.exists():
@@ -869,7 +841,7 @@ def record_episode(
     paths = {"episode": out / f"{stem}.json", "video": out / f"{stem}{video}" if video else None,
              "map": out / f"{stem}.png" if map_png else None}
     if video:
-        from kitchen_sim.render import check_video_path
+        from kitchen_sim.media.render import check_video_path
 
         check_video_path(paths["video"])
     for p in paths.values():
@@ -879,7 +851,7 @@ def record_episode(
     episode = run_episode(env, policy, source=source, seed=seed, max_steps=max_steps, frames=frames)
     write_episode(episode, paths["episode"], overwrite=overwrite)
     if video:
-        from kitchen_sim.render import write_video
+        from kitchen_sim.media.render import write_video
 
         write_video(paths["video"], frames or [], overwrite=overwrite)
     if map_png:

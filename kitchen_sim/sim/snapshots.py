@@ -9,13 +9,13 @@ world changes anything: a refused snapshot leaves the world as it was.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from kitchen_sim.settling import PARK, BodyPose
-from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES
+from kitchen_sim.core.manifest import is_number
+from kitchen_sim.core.vocabulary import DYNAMIC_PROPERTIES
+from kitchen_sim.sim.settling import PARK, BodyPose
 
 ROUND = 5
 """Decimals kept for settled object poses and door angles, so snapshots and signatures are exact."""
@@ -24,7 +24,7 @@ _CAPABILITY = {"isOpen": "openable", "isPickedUp": "pickupable", "isToggled": "t
 
 
 class SnapshotObject(Protocol):
-    """What a snapshot check needs to know of an object (`kitchen_sim.world.WorldObject` has it)."""
+    """What a snapshot check needs to know of an object (`kitchen_sim.sim.world.WorldObject` has it)."""
 
     pickupable: bool
     openable: bool
@@ -68,18 +68,6 @@ def rounded(values: Any, n: int, where: str) -> tuple[float, ...]:
     if not isinstance(values, list | tuple) or len(values) != n or not all(is_number(v) for v in values):
         raise ValueError(f"{where}: expected {n} finite numbers, got {values!r}")
     return tuple(round(float(v), ROUND) for v in values)
-
-
-def is_number(value: Any) -> bool:
-    """Return whether a JSON value is a finite number (true and false are not numbers).
-
-    Args:
-        value: The value.
-
-    Returns:
-        True for a finite int or float.
-    """
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _mapping(state: Mapping[str, Any], key: str) -> Mapping[str, Any]:

@@ -17,18 +17,17 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from kitchen_sim.catalogue import CATALOGUE, FACING_YAW, Part, body_parts, door_part, surface_height
-from kitchen_sim.errors import SpecError
-from kitchen_sim.files import ordinary_mode, output_error
-from kitchen_sim.mdp import GRID
-from kitchen_sim.spec import FurnitureSpec, SceneSpec
-from kitchen_sim.vocabulary import TYPE_INFO
+from kitchen_sim.authoring.catalogue import CATALOGUE, FACING_YAW, Part, body_parts, door_part, surface_height
+from kitchen_sim.authoring.spec import FurnitureSpec, SceneSpec
+from kitchen_sim.core.errors import SpecError
+from kitchen_sim.core.files import ordinary_mode, output_error
+from kitchen_sim.core.manifest import MANIFEST, MANIFEST_VERSION
+from kitchen_sim.core.mdp import GRID
+from kitchen_sim.core.vocabulary import TYPE_INFO
 
 if TYPE_CHECKING:
     import trimesh
 
-MANIFEST = "scene.json"
-MANIFEST_VERSION = 1
 OPEN_ANGLE = math.pi / 2
 """How far an openable's door swings when opened, in radians."""
 SWING_STEPS = 10
@@ -445,7 +444,7 @@ def build(spec_path: str | Path, out_dir: str | Path, overwrite: bool = True) ->
     Raises:
         SpecError: If the spec is malformed.
     """
-    from kitchen_sim.spec import load_spec
+    from kitchen_sim.authoring.spec import load_spec
 
     spec = load_spec(spec_path)
     return write_atomically(compile_files(spec, Path(spec_path).read_bytes()), out_dir, overwrite)

@@ -6,9 +6,9 @@ fixed-step simulation for dropped objects. Answers are cached per grid cell, hea
 *geometry signature* (door angles, object positions, the held object), so a repeated question costs
 a dictionary look-up, and a changed world never sees a stale answer. Behind that sits a second
 cache keyed only by what can matter to the answer: the doors, the movable bodies whose boxes meet
-the query's region (`kitchen_sim.regions`) and, for a drop, the object dropped. A world that
+the query's region (`kitchen_sim.core.regions`) and, for a drop, the object dropped. A world that
 differs only by an object moved elsewhere, or held, asks PyBullet nothing new. A percept that must
-be recomputed is then assembled object by object (`kitchen_sim.sightlines`): each object's sighting
+be recomputed is then assembled object by object (`kitchen_sim.sim.sightlines`): each object's sighting
 is cached under its own place and the movable bodies near the rays to it, so PyBullet casts only
 the rays that a moved object can change.
 """
@@ -22,24 +22,24 @@ import os
 from collections import Counter, deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
-from kitchen_sim.bodies import DOOR_LINK, RAY_MASK, ROBOT_HOVER, load_scene
-from kitchen_sim.bullet import connect, pybullet
-from kitchen_sim.compiler import MANIFEST, OPEN_ANGLE, grid_point, swing_angles
-from kitchen_sim.errors import SceneError
-from kitchen_sim.kitchens import resolve_scene
-from kitchen_sim.manifest import read_manifest
-from kitchen_sim.mdp import GRID
-from kitchen_sim.outline import point_in_outline
-from kitchen_sim.regions import Box, box_around, in_view_volume, overlapping, shifted
-from kitchen_sim.settling import PARK, BodyPose, SettlingClient, settle
-from kitchen_sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast_rays, sight_lines
-from kitchen_sim.snapshots import ROUND, parse_snapshot
-from kitchen_sim.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
-from kitchen_sim.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
+from kitchen_sim.authoring.compiler import OPEN_ANGLE, grid_point, swing_angles
+from kitchen_sim.core.errors import SceneError
+from kitchen_sim.core.manifest import MANIFEST, read_manifest
+from kitchen_sim.core.mdp import GRID, Pose
+from kitchen_sim.core.outline import point_in_outline
+from kitchen_sim.core.regions import Box, box_around, in_view_volume, overlapping, shifted
+from kitchen_sim.core.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
+from kitchen_sim.core.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
+from kitchen_sim.scenes import resolve_scene
+from kitchen_sim.sim.bodies import DOOR_LINK, RAY_MASK, ROBOT_HOVER, load_scene
+from kitchen_sim.sim.bullet import connect, pybullet
+from kitchen_sim.sim.settling import PARK, BodyPose, SettlingClient, settle
+from kitchen_sim.sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast_rays, sight_lines
+from kitchen_sim.sim.snapshots import ROUND, parse_snapshot
 
 ROBOT_RADIUS = 0.2
 DROP_AHEAD = 0.45
@@ -49,25 +49,6 @@ DROP_REGION = 0.5
 QUERY_KINDS = ("percept", "collision", "drop")
 """The kinds of PyBullet query that `KitchenWorld.queries` counts."""
 
-
-
-class Pose(NamedTuple):
-    """A robot pose: a grid cell and a heading index (0 = +x, 1 = +y, 2 = -x, 3 = -y).
-
-    Attributes:
-        i: Cell index along x.
-        j: Cell index along y.
-        heading: Heading index.
-    """
-
-    i: int
-    j: int
-    heading: int
-
-    @property
-    def cell(self) -> tuple[int, int]:
-        """The grid cell (i, j)."""
-        return (self.i, self.j)
 
 
 @dataclass(frozen=True)
@@ -163,7 +144,7 @@ class KitchenWorld:
         self._percept_local: dict[tuple[Any, ...], Percept] = {}
         self._percept_held: dict[tuple[int, str], Percept] = {}
         self._drop_local: dict[tuple[Any, ...], tuple[str, Any]] = {}
-        # Per object (see `kitchen_sim.sightlines`): its sight lines from a pose, and what their rays saw.
+        # Per object (see `kitchen_sim.sim.sightlines`): its sight lines from a pose, and what their rays saw.
         # Keys hold a pose as a plain tuple: the garbage collector stops tracking plain tuples of
         # numbers, never named ones, and these caches grow for as long as the world lives.
         self._static_lines: dict[tuple[int, ...], tuple[SightLines, ...]] = {}
@@ -177,7 +158,7 @@ class KitchenWorld:
         self._door_boxes_at: dict[int, tuple[tuple[int, Box], ...]] = {}
         self._poses: dict[tuple[int, int, int], Pose] = {}
         self._body_samples: dict[int, tuple[Any, np.ndarray, Target]] = {}
-        # Drops settle in clients of their own (`kitchen_sim.settling`), one without the openable
+        # Drops settle in clients of their own (`kitchen_sim.sim.settling`), one without the openable
         # bodies and one with them, by whether an openable body can be reached; each is made at its
         # first drop. Keyed by that choice; None marks one that cannot be used (the scene files are
         # gone, or bodies were moved through PyBullet: `invalidate_caches`).
@@ -220,7 +201,7 @@ class KitchenWorld:
         # PyBullet's read-back of a quaternion can differ from what was set in the last bit.
         self._body_poses: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
         self._joints: dict[str, float] = {}
-        # Every field read here was checked by `kitchen_sim.manifest.read_manifest`.
+        # Every field read here was checked by `kitchen_sim.core.manifest.read_manifest`.
         for body in self.manifest["bodies"]:
             ident, otype = body["id"], body["type"]
             uid = scene.uids[ident]
@@ -313,7 +294,7 @@ class KitchenWorld:
         """
         c = self._client
         for name in self._movable:
-            self._set_body_pose(name, *pybullet.getBasePositionAndOrientation(self._uid_of(name), physicsClientId=c))
+            self._set_body_pose(name, *pybullet.getBasePositionAndOrientation(self.uid_of(name), physicsClientId=c))
         for name in self._openable:
             obj = self.objects[name]
             self._set_joint(name, pybullet.getJointState(obj.uid, obj.door_joint, physicsClientId=c)[0], obj)
@@ -427,7 +408,7 @@ class KitchenWorld:
         self._place_robot(cell)
         lo, hi = pybullet.getAABB(self.robot, -1, physicsClientId=c)
         candidates = {b for b, _ in pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ()}
-        movable = {self._uid_of(name) for name in self._movable}
+        movable = {self.uid_of(name) for name in self._movable}
         hit = any(pybullet.getClosestPoints(self.robot, uid, 0.0, linkIndexB=-1, physicsClientId=c)
                   for uid in sorted(candidates - movable - {self.robot}))
         self._place_robot(self.pose.cell, self.pose.heading)
@@ -672,7 +653,8 @@ class KitchenWorld:
         """Map a (large) signature tuple to a small int, so cache keys hash fast."""
         return self._interned.setdefault((kind, value), len(self._interned))
 
-    def _uid_of(self, name: str) -> int:
+    def uid_of(self, name: str) -> int:
+        """The PyBullet body id of a named object or furniture piece (``"<id>-faucet"`` for a sink's faucet)."""
         if name in self.objects:
             return self.objects[name].uid
         return next(uid for uid, n in self._uid_to_name.items() if n == name)
@@ -817,7 +799,7 @@ class KitchenWorld:
         pos = tuple(round(float(v), ROUND) for v in pos)
         quat = tuple(round(float(v), ROUND) for v in quat)
         self._body_poses[name] = (pos, quat)
-        pybullet.resetBasePositionAndOrientation(self._uid_of(name), pos, quat, physicsClientId=self._client)
+        pybullet.resetBasePositionAndOrientation(self.uid_of(name), pos, quat, physicsClientId=self._client)
 
     def _settle(self, name: str, region: Box) -> BodyPose:
         """Settle a body released where `_body_poses` has it, in the settling client that fits the region.
@@ -835,7 +817,7 @@ class KitchenWorld:
                                       self._robot_pose(self.pose.cell, self.pose.heading), self._joints)
             except SceneError:
                 self._settlers[beside] = None
-        return settle(self._client, self._uid_of(name), release)
+        return settle(self._client, self.uid_of(name), release)
 
     def _settler(self, beside: bool) -> SettlingClient | None:
         """The settling client for drops beside the doors or away from them, made at its first use."""
@@ -964,7 +946,7 @@ class KitchenWorld:
 
         Raises:
             ValueError: If the snapshot does not fit this kitchen or disagrees with itself
-                (`kitchen_sim.snapshots.parse_snapshot`); the world is then left as it was.
+                (`kitchen_sim.sim.snapshots.parse_snapshot`); the world is then left as it was.
         """
         try:
             snapshot = parse_snapshot(state, self.objects, self._body_poses, self._joints)

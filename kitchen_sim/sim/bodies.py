@@ -1,6 +1,6 @@
 """Loading a compiled kitchen's URDFs into a PyBullet client, with the collision groups queries rely on.
 
-`KitchenWorld` loads every body; the clients that settle drops (`kitchen_sim.settling`) load the
+`KitchenWorld` loads every body; the clients that settle drops (`kitchen_sim.sim.settling`) load the
 same bodies, in the same order, with or without the openable ones.
 """
 
@@ -10,9 +10,9 @@ import math
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from kitchen_sim.bullet import pybullet, quiet_stdout
-from kitchen_sim.errors import SceneError
-from kitchen_sim.paths import assets_dir
+from kitchen_sim.core.errors import SceneError
+from kitchen_sim.core.paths import assets_dir
+from kitchen_sim.sim.bullet import pybullet, quiet_stdout
 
 ROBOT_HOVER = 0.005
 """The base floats this far above the floor, so touching the floor is not a collision."""
@@ -27,7 +27,7 @@ RAY_MASK = GROUP_STATIC | GROUP_MOVABLE
 #: default filter mode is OR). Bodies at rest admit no group but the rays', so they never pair with
 #: each other: while a dropped object settles, the solver and the narrow phase see only the pairs of
 #: the falling body, whose mask admits everything. (Two bodies at rest never exchange forces, and
-#: with the solver run to its full iteration count, see `kitchen_sim.bullet.configure`, their pairs
+#: with the solver run to its full iteration count, see `kitchen_sim.sim.bullet.configure`, their pairs
 #: change no settled pose: they only cost time.) Queries (closest points, rays) ignore these masks.
 #: Bit 1 is the group PyBullet gives a ray, which a body's mask must admit for rays to hit it.
 RAY_GROUP = 1
@@ -84,7 +84,7 @@ def load_scene(client: int, scene_dir: Path, manifest: dict[str, Any], *, openab
     Args:
         client: The PyBullet client.
         scene_dir: The compiled scene directory.
-        manifest: Its manifest, checked by `kitchen_sim.manifest.read_manifest`.
+        manifest: Its manifest, checked by `kitchen_sim.core.manifest.read_manifest`.
         openable: Whether to load the openable bodies (fridges, cabinets) too.
 
     Returns:

@@ -1,9 +1,9 @@
 """Scripted authoring: build a scene spec in Python, and write it as the TOML a person would write.
 
 A `Kitchen` collects the same tables a hand-written spec holds, so ``Kitchen(...).to_toml()`` read
-back with `kitchen_sim.spec.load_spec` gives the spec that the builder describes::
+back with `kitchen_sim.authoring.spec.load_spec` gives the spec that the builder describes::
 
-    from kitchen_sim.authoring import Kitchen
+    from kitchen_sim.authoring.builder import Kitchen
 
     kitchen = (
         Kitchen("my-kitchen", "Pick up the apple.")
@@ -29,7 +29,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from kitchen_sim.spec import SPEC_VERSION, SceneSpec, spec_from_dict
+from kitchen_sim.authoring.spec import SPEC_VERSION, SceneSpec, spec_from_dict
 
 Point = tuple[float, float]
 
@@ -275,7 +275,7 @@ class Kitchen:
             The TOML text.
         """
         return to_toml(self.to_dict(), header=header if header is not None else f"{self.name}: written by "
-                       "kitchen_sim.authoring", comments=self._comments)
+                       "kitchen_sim.authoring.builder", comments=self._comments)
 
     def save(self, path: str | Path, *, header: str | None = None, overwrite: bool = True) -> Path:
         """Check the spec's structure, then write it as TOML (``.toml``) or JSON (``.json``), atomically.
@@ -292,7 +292,7 @@ class Kitchen:
             SpecError: If the spec is malformed (nothing is written).
             FileExistsError: If the file exists and ``overwrite`` is false.
         """
-        from kitchen_sim.files import write_text_atomically
+        from kitchen_sim.core.files import write_text_atomically
 
         path = Path(path)
         self.spec(source=str(path))
@@ -301,19 +301,6 @@ class Kitchen:
         else:
             text = self.to_toml(header)
         return write_text_atomically(path, text, overwrite=overwrite)
-
-    def validate(self, *, plan: bool = True) -> Any:
-        """Run every check of ``kitchen-sim scene validate`` on the kitchen.
-
-        Args:
-            plan: Whether to run the planner when every other check passes.
-
-        Returns:
-            A `kitchen_sim.validate.Report`.
-        """
-        from kitchen_sim.validate import validate_data
-
-        return validate_data(self.to_dict(), source=self.name, plan=plan)
 
     def build(self, out_dir: str | Path, *, overwrite: bool = True) -> Path:
         """Compile the kitchen into a scene directory (URDFs, meshes, ``scene.json``), atomically.
@@ -331,7 +318,7 @@ class Kitchen:
         Raises:
             SpecError: If the spec is malformed.
         """
-        from kitchen_sim.compiler import compile_files, write_atomically
+        from kitchen_sim.authoring.compiler import compile_files, write_atomically
 
         return write_atomically(compile_files(self.spec(), self.to_toml().encode()), out_dir, overwrite)
 

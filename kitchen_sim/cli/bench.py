@@ -8,10 +8,10 @@ from typing import Any
 import gymnasium
 import numpy as np
 
-from kitchen_sim.env import KitchenEnv
-from kitchen_sim.kitchens import BUNDLED, KITCHEN_NAMES
-from kitchen_sim.mdp import MAX_EPISODE_STEPS
-from kitchen_sim.world import QUERY_KINDS
+from kitchen_sim.core.mdp import MAX_EPISODE_STEPS
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.scenes import BUNDLED, KITCHEN_NAMES
+from kitchen_sim.sim.world import QUERY_KINDS
 
 ANCHORS = {
     "AI2-THOR (iTHOR), 1 process": "13-22",

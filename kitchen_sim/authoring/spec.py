@@ -1,7 +1,7 @@
 """The scene spec: a human-friendly TOML (or JSON) description of a kitchen, parsed into dataclasses.
 
 Parsing checks the structure of the spec (kinds, fields, types, units) and reports every problem
-with its field path. Geometric checks that need the compiled scene live in `kitchen_sim.validate`.
+with its field path. Geometric checks that need the compiled scene live in `kitchen_sim.checks.validate`.
 See ``docs/scene-spec.md`` for the reference of every field.
 """
 
@@ -15,10 +15,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from kitchen_sim.actions import INTERACTION_ACTIONS
-from kitchen_sim.catalogue import CATALOGUE, FACINGS
-from kitchen_sim.errors import SpecError
-from kitchen_sim.vocabulary import OBJECT_TYPES, PROPERTIES
+from kitchen_sim.authoring.catalogue import CATALOGUE, FACINGS
+from kitchen_sim.core.actions import INTERACTION_ACTIONS
+from kitchen_sim.core.errors import SpecError
+from kitchen_sim.core.vocabulary import OBJECT_TYPES, PROPERTIES
 
 SPEC_VERSION = 1
 """The spec format version this code reads."""

@@ -130,7 +130,7 @@ class Camera:
 
         The arithmetic is element-wise and written out term by term, never a matrix product or a
         reduction, whose rounding depends on the BLAS kernel and on how many rows there are: plain
-        Python doing the same operations in the same order (`kitchen_sim.sightlines`) gets the same
+        Python doing the same operations in the same order (`kitchen_sim.sim.sightlines`) gets the same
         bits, on any machine.
 
         Args:

@@ -1,0 +1,1 @@
+"""Writing kitchens: the spec format, the catalogue, the builder, the compiler and the checks needing no physics."""

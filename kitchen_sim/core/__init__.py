@@ -1,0 +1,1 @@
+"""What every layer shares, with no PyBullet: actions, the grid and pose, the scene format, errors, files."""

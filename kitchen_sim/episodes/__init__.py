@@ -1,0 +1,1 @@
+"""Recorded episodes: their file format, recording them, and replaying them to check they reproduce."""

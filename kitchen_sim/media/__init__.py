@@ -1,0 +1,1 @@
+"""Pictures of a kitchen: top-down maps, camera frames and videos."""

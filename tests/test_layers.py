@@ -1,0 +1,23 @@
+"""The package's shape: layers whose imports point one way, no import cycles, and a lint-clean tree."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+from importlinter.cli import lint_imports
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_import_contracts_hold(capsys):
+    # The contracts live in pyproject.toml: the simulator's layers, no import of the learner, no cycles.
+    code = lint_imports(config_filename=str(ROOT / "pyproject.toml"), no_cache=True)
+    report = capsys.readouterr().out
+    assert code == 0, report[-4000:]
+    assert "0 broken" in report
+
+
+def test_ruff_is_clean():
+    result = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", str(ROOT)],
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stdout[-3000:]
