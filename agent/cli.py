@@ -17,7 +17,7 @@ from pathlib import Path
 from agent import require_train_extra
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, TrainConfig
 from agent.rundir import kitchen_names, read_config
-from kitchen_sim.cli import UsageError, seed
+from kitchen_sim.cli import UsageError, emit, seed
 from kitchen_sim.core.files import check_writable
 from kitchen_sim.episodes.recording import RunPolicy
 from kitchen_sim.scenes import KITCHEN_NAMES, resolve_scene, spec_path
@@ -130,6 +130,7 @@ def train_command(args: argparse.Namespace) -> int:
             raise ValueError(f"--resume takes the run's settings from its config.json; drop {', '.join(given)}")
         run_dir = Path(args.resume)
         require_train_extra("kitchen-sim train")
+        # Imported here to defer torch.
         from agent.train import resume
 
         doc = resume(run_dir, progress=not args.no_progress)
@@ -143,6 +144,7 @@ def train_command(args: argparse.Namespace) -> int:
             f"{time.strftime('%Y%m%d-%H%M%S')}"
         check_writable(run_dir, overwrite=True, directory=True)
         require_train_extra("kitchen-sim train")
+        # Imported here to defer torch.
         from agent.train import train
 
         doc = train(config, run_dir, progress=not args.no_progress)
@@ -158,8 +160,6 @@ def train_command(args: argparse.Namespace) -> int:
     config = read_config(run_dir)
     scenes = dict(zip(kitchen_names(config), config.kitchens, strict=True))
     lines += [hint for row in rows if (hint := _what_to_try(row, scenes[row["name"]], run_dir))]
-    from kitchen_sim.cli import emit
-
     emit(args, result, "\n".join(lines))
     return 0
 
@@ -167,8 +167,8 @@ def train_command(args: argparse.Namespace) -> int:
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a run's saved policies greedily from each kitchen's fixed start."""
     require_train_extra("kitchen-sim evaluate")
+    # Imported here to defer torch.
     from agent.evaluate import evaluate_run
-    from kitchen_sim.cli import emit
 
     doc = evaluate_run(args.run_dir, episodes=not args.no_episodes)
     emit(args, doc, "\n".join(_row_text(r) for r in doc["kitchens"]))

@@ -12,6 +12,7 @@ import numpy as np
 from agent.policy import load_policy
 from agent.rundir import kitchen_names, policy_path, read_config
 from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.episodes.recording import policy_source, record_episode
 from kitchen_sim.planner.store import run_plans
 
 
@@ -74,8 +75,6 @@ def evaluate_run(run_dir: str | os.PathLike[str], *, episodes: bool = True) -> d
     Raises:
         CheckpointError: If a policy checkpoint is missing, corrupt or mismatched.
     """
-    from kitchen_sim.episodes.recording import policy_source, record_episode
-
     config = read_config(run_dir)
     rows = []
     plans = run_plans(config.kitchens, run_dir)

@@ -44,6 +44,7 @@ def write_plots(run_dir: str | os.PathLike[str]) -> list[Path]:
     Returns:
         The image files written.
     """
+    # Imported here to defer matplotlib, which only the plots need.
     import matplotlib
 
     matplotlib.use("Agg")

@@ -31,6 +31,7 @@ from agent.checkpoint import load_checkpoint, save_checkpoint
 from agent.config import TrainConfig, epsilon
 from agent.evaluate import Rollout, evaluate_run, greedy_rollout, is_optimal
 from agent.learner import DoubleDQN
+from agent.plots import write_plots
 from agent.policy import POLICY_KIND
 from agent.replay_buffer import ReplayBuffer
 from agent.rundir import CONFIG, EVAL, METRICS, STATE, kitchen_names, policy_path, read_config
@@ -147,8 +148,6 @@ class Trainer:
         # A multitask phase's kitchens share one clock: count each phase once.
         doc["wall_clock_s"] = round(sum(self.kitchens[group[0]].wall_clock_s for group in self.phases), 3)
         write_text_atomically(self.run_dir / EVAL, json.dumps(doc, indent=2) + "\n")
-        from agent.plots import write_plots
-
         write_plots(self.run_dir)
         return doc
 

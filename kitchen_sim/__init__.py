@@ -10,7 +10,7 @@ on (potential reward, random starts, goal observation). ``KitchenSim/Kitchen-v0`
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium
 
@@ -24,10 +24,8 @@ from kitchen_sim.core.errors import (
     UnknownKitchenError,
 )
 from kitchen_sim.core.mdp import MAX_EPISODE_STEPS
+from kitchen_sim.env.kitchen_env import KitchenEnv
 from kitchen_sim.scenes import BUNDLED, KITCHEN_NAMES
-
-if TYPE_CHECKING:
-    from kitchen_sim.env.kitchen_env import KitchenEnv
 
 __version__ = "0.1.0"
 
@@ -87,9 +85,6 @@ def make_custom(scene: str | os.PathLike[str] | None = None, **kwargs: Any) -> K
         raise UnknownKitchenError(
             f"{ids} needs scene=: a .toml/.json spec, a scene directory or a bundled name (or use a "
             f"bundled id such as {BUNDLED[KITCHEN_NAMES[0]].env_id})")
-    # Imported here: importing the package (and so registering the ids) should not load PyBullet.
-    from kitchen_sim.env.kitchen_env import KitchenEnv
-
     return KitchenEnv(scene, **kwargs)
 
 
@@ -116,6 +111,7 @@ __all__ = [
     "CheckpointError",
     "EpisodeError",
     "KITCHEN_NAMES",
+    "KitchenEnv",
     "KitchenSimError",
     "MAX_EPISODE_STEPS",
     "SETTINGS",

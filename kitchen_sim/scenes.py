@@ -7,6 +7,9 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from kitchen_sim.authoring.compiler import compile_files, write_atomically
+from kitchen_sim.authoring.spec import load_spec
+from kitchen_sim.authoring.static_checks import blocking_problems
 from kitchen_sim.core.errors import SceneError, SpecError, UnknownKitchenError
 from kitchen_sim.core.paths import assets_dir
 
@@ -91,9 +94,6 @@ def resolve_scene(kitchen: str | os.PathLike[str]) -> Path:
     if is_spec_path(text):
         if not path.is_file():
             raise UnknownKitchenError(f"{text}: no such spec file")
-        from kitchen_sim.authoring.compiler import compile_files, write_atomically
-        from kitchen_sim.authoring.spec import load_spec
-        from kitchen_sim.authoring.static_checks import blocking_problems
 
         spec = load_spec(path)
         # A task no object can do, or a start off the grid, fails here, naming the spec's field, not

@@ -79,12 +79,14 @@ def test_bad_training_arguments_are_refused_before_torch_or_planning(tmp_path: P
     import subprocess
     import sys
 
-    code = ("import json, sys\nfrom kitchen_sim.cli import main\n"
+    # The planner's search is replaced by one that notes each call, to show that none was made.
+    code = ("import json, sys\nimport kitchen_sim.planner.search as search\nsearched = []\n"
+            "search.shortest_path = lambda *a, **k: searched.append(1) or sys.exit(3)\n"
+            "from kitchen_sim.cli import main\n"
             f"code = main({['train', '--out', str(tmp_path / 'run'), *argv]!r})\n"
-            "print(json.dumps([code, sorted(m for m in ('torch', 'agent.train', 'kitchen_sim.planner.search') "
-            "if m in sys.modules)]))")
+            "print(json.dumps([code, len(searched), sorted(m for m in ('torch', 'agent.train') if m in sys.modules)]))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
-    assert json.loads(done.stdout) == [2, []], done.stderr  # nothing heavy was loaded to find out
+    assert json.loads(done.stdout) == [2, 0, []], done.stderr  # nothing heavy was loaded or planned to find out
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0], lines
     assert not (tmp_path / "run").exists()

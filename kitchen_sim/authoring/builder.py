@@ -16,7 +16,7 @@ back with `kitchen_sim.authoring.spec.load_spec` gives the spec that the builder
     kitchen.save("my-kitchen.toml")
 
 Only the fields given are written, so defaults stay defaults (see ``docs/scene-spec.md``). Nothing
-is checked until `spec`, `save`, `validate` or `build`, so a script can assemble a kitchen in any
+is checked until `spec`, `save` or `build`, so a script can assemble a kitchen in any
 order.
 """
 
@@ -29,7 +29,9 @@ from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from kitchen_sim.authoring.compiler import compile_files, write_atomically
 from kitchen_sim.authoring.spec import SPEC_VERSION, SceneSpec, spec_from_dict
+from kitchen_sim.core.files import write_text_atomically
 
 Point = tuple[float, float]
 
@@ -292,8 +294,6 @@ class Kitchen:
             SpecError: If the spec is malformed (nothing is written).
             FileExistsError: If the file exists and ``overwrite`` is false.
         """
-        from kitchen_sim.core.files import write_text_atomically
-
         path = Path(path)
         self.spec(source=str(path))
         if path.suffix == ".json":
@@ -318,8 +318,6 @@ class Kitchen:
         Raises:
             SpecError: If the spec is malformed.
         """
-        from kitchen_sim.authoring.compiler import compile_files, write_atomically
-
         return write_atomically(compile_files(self.spec(), self.to_toml().encode()), out_dir, overwrite)
 
     @classmethod

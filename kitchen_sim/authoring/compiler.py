@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from kitchen_sim.authoring.catalogue import CATALOGUE, FACING_YAW, Part, body_parts, door_part, surface_height
-from kitchen_sim.authoring.spec import FurnitureSpec, SceneSpec
+from kitchen_sim.authoring.spec import FurnitureSpec, SceneSpec, load_spec
 from kitchen_sim.core.errors import SpecError
 from kitchen_sim.core.files import ordinary_mode, output_error
 from kitchen_sim.core.manifest import MANIFEST, MANIFEST_VERSION
@@ -325,6 +325,7 @@ def _urdf(plan: BodyPlan, mesh_base: str) -> str:
 
 
 def _export(mesh: trimesh.Trimesh) -> bytes:
+    # Imported here to defer trimesh (see `_box_mesh`).
     import trimesh
 
     return trimesh.exchange.obj.export_obj(mesh, include_normals=False, include_color=False,
@@ -444,8 +445,6 @@ def build(spec_path: str | Path, out_dir: str | Path, overwrite: bool = True) ->
     Raises:
         SpecError: If the spec is malformed.
     """
-    from kitchen_sim.authoring.spec import load_spec
-
     spec = load_spec(spec_path)
     return write_atomically(compile_files(spec, Path(spec_path).read_bytes()), out_dir, overwrite)
 

@@ -16,6 +16,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any, NoReturn
 
+from kitchen_sim import __version__
 from kitchen_sim.cli.extensions import extensions
 from kitchen_sim.core.errors import KitchenSimError
 
@@ -99,8 +100,6 @@ def build_parser() -> argparse.ArgumentParser:
     Returns:
         The parser.
     """
-    from kitchen_sim import __version__
-
     parser = _Parser(prog="kitchen-sim", description="Headless physics-backed kitchens for task-and-motion planning.",
                      epilog="exit codes: " + "; ".join(f"{code} {meaning}" for code, meaning in EXIT_CODES.items()))
     parser.add_argument("--version", action="version", version=f"kitchen-sim {__version__}")

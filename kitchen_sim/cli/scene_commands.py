@@ -9,7 +9,16 @@ import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
+from kitchen_sim.authoring.builder import template
+from kitchen_sim.authoring.compiler import compile_files, write_atomically
+from kitchen_sim.authoring.spec import load_spec
+from kitchen_sim.authoring.static_checks import counted
+from kitchen_sim.checks.validate import validate_file
 from kitchen_sim.cli import UsageError, emit, show_help
+from kitchen_sim.core.files import check_writable, write_text_atomically
+from kitchen_sim.media.maps import draw_map
+from kitchen_sim.planner.search import DEFAULT_MAX_STATES, PlanningError, plan
+from kitchen_sim.sim.world import KitchenWorld
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -56,9 +65,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def new_command(args: argparse.Namespace) -> int:
     """Write the template spec."""
-    from kitchen_sim.authoring.builder import template
-    from kitchen_sim.core.files import check_writable, write_text_atomically
-
     text = template(args.name)
     out = Path(args.out) if args.out else Path(f"{args.name}.toml")
     if out.suffix != ".toml":
@@ -72,8 +78,6 @@ def new_command(args: argparse.Namespace) -> int:
 
 def validate_command(args: argparse.Namespace) -> int:
     """Validate a spec; exit 0 when it is valid (warnings allowed), 2 when not."""
-    from kitchen_sim.checks.validate import validate_file
-
     report = validate_file(args.spec, plan=not args.no_plan, max_states=_budget(args.max_states))
     emit(args, report.to_json(), report.to_text())
     return 0 if report.valid else 2
@@ -96,12 +100,6 @@ def files_digest(files: Mapping[str, bytes]) -> str:
 
 def build_command(args: argparse.Namespace) -> int:
     """Compile a spec into a scene directory."""
-    from kitchen_sim.authoring.compiler import compile_files, write_atomically
-    from kitchen_sim.authoring.spec import load_spec
-    from kitchen_sim.authoring.static_checks import counted
-    from kitchen_sim.checks.validate import validate_file
-    from kitchen_sim.core.files import check_writable
-
     out = Path(args.out)
     if out.exists():
         if not args.overwrite:
@@ -130,13 +128,6 @@ def build_command(args: argparse.Namespace) -> int:
 
 def show_command(args: argparse.Namespace) -> int:
     """Draw a kitchen from above."""
-    from kitchen_sim.authoring.compiler import compile_files, write_atomically
-    from kitchen_sim.authoring.spec import load_spec
-    from kitchen_sim.core.files import check_writable
-    from kitchen_sim.media.maps import draw_map
-    from kitchen_sim.planner.search import PlanningError, plan
-    from kitchen_sim.sim.world import KitchenWorld
-
     max_states = _budget(args.max_states)
     if not str(args.out).endswith(".png"):
         raise UsageError(f"--out {args.out}: the map is a PNG, so the file must end in .png")
@@ -169,7 +160,6 @@ def show_command(args: argparse.Namespace) -> int:
 
 
 def _budget(max_states: int | None) -> int:
-    from kitchen_sim.planner.search import DEFAULT_MAX_STATES
 
     if max_states is None:
         return DEFAULT_MAX_STATES

@@ -7,8 +7,11 @@ import importlib.util
 import sys
 
 from kitchen_sim.cli import emit, seed
+from kitchen_sim.cli.bench import run_env_bench
 from kitchen_sim.cli.extensions import provider
+from kitchen_sim.planner.store import optimal_plan, stored_plan
 from kitchen_sim.scenes import BUNDLED, KITCHEN_NAMES, display_name
+from kitchen_sim.sim.world import KitchenWorld
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -36,9 +39,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def kitchens_command(args: argparse.Namespace) -> int:
     """List the bundled kitchens."""
-    from kitchen_sim.planner.store import optimal_plan, stored_plan
-    from kitchen_sim.sim.world import KitchenWorld
-
     rows = []
     for name in KITCHEN_NAMES:
         world = KitchenWorld(name)
@@ -58,8 +58,6 @@ def kitchens_command(args: argparse.Namespace) -> int:
 
 def plan_command(args: argparse.Namespace) -> int:
     """Print the optimal plan of one kitchen."""
-    from kitchen_sim.planner.store import optimal_plan
-
     result = optimal_plan(args.kitchen)
     doc = {"kitchen": display_name(args.kitchen), "actions": [a.name for a in result.actions],
            "length": result.length}
@@ -69,8 +67,6 @@ def plan_command(args: argparse.Namespace) -> int:
 
 def bench_command(args: argparse.Namespace) -> int:
     """Measure env throughput."""
-    from kitchen_sim.cli.bench import run_env_bench
-
     if args.steps <= 0:
         raise ValueError(f"--steps must be positive, got {args.steps}")
     if args.learner_steps is None:

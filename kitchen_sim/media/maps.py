@@ -25,6 +25,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Patch, Polygon, Rectangle
 
+from kitchen_sim.core.files import write_bytes_atomically
 from kitchen_sim.core.mdp import GRID, Pose
 from kitchen_sim.core.visibility import HEADING_VECTORS
 from kitchen_sim.sim.bullet import pybullet
@@ -90,8 +91,6 @@ def draw_map(
     fig.savefig(buf, format="png", bbox_inches="tight")
     data = buf.getvalue()
     if out is not None:
-        from kitchen_sim.core.files import write_bytes_atomically
-
         write_bytes_atomically(Path(out), data)
     return data
 

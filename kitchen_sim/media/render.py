@@ -246,6 +246,7 @@ def write_video(path: str | os.PathLike[str], frames: Sequence[np.ndarray], *, f
         return write_bytes_atomically(path, encode_gif(frames, fps, hold))
     if not len(frames):
         raise ValueError("a video needs at least one frame")
+    # Imported here to defer imageio, which only videos need.
     import imageio.v2 as imageio
 
     path.parent.mkdir(parents=True, exist_ok=True)
