@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import operator
 import os
 from dataclasses import dataclass
@@ -11,9 +12,10 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from kitchen_sim.core.actions import ACTIONS, CAPABILITY, INTERACTION_ACTIONS, Actions, to_action
-from kitchen_sim.core.mdp import REWARD_MODES, START_MODES, TARGET_RULES, Pose, valid_gamma
+from kitchen_sim.core.actions import ACTIONS, CAPABILITY, Actions, to_action
+from kitchen_sim.core.mdp import START_MODES, Pose
 from kitchen_sim.core.visibility import HEADING_VECTORS, Percept
+from kitchen_sim.env.config import RENDER_MODES, EnvConfig
 from kitchen_sim.env.encoding import encode, obs_size
 from kitchen_sim.sim.camera import camera_frame
 from kitchen_sim.sim.world import KitchenWorld, Outcome
@@ -21,8 +23,6 @@ from kitchen_sim.sim.world import KitchenWorld, Outcome
 POSITION_BOUND = 100.0
 """Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
 STATE_VERSION = 1
-MIN_REACH = 1.0
-"""Metres: the shortest reach for which Figure 1's reachable term (0.5) pays at least its visible term (0.5 / d)."""
 
 
 @dataclass(frozen=True)
@@ -139,13 +139,14 @@ class KitchenEnv(gymnasium.Env):
     (m, 2.0), ``reach_distance`` (m, 1.5, at least 1), ``cache`` (True), ``task`` (a list of (action, type)
     pairs overriding the spec's task), ``reward`` (``paper`` | ``potential``), ``gamma`` (0.99, for
     the potential), ``start`` (``fixed`` | ``random``, the default start of ``reset``), ``render_mode``
-    (None | ``rgb_array``).
+    (None | ``rgb_array``). They are checked, and kept as ``env.config``, by `EnvConfig`;
+    ``KitchenEnv.from_config(config)`` builds an env from one.
 
     ## Version History
     * v0: initial release.
     """
 
-    metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}
 
     def __init__(
         self,
@@ -163,43 +164,24 @@ class KitchenEnv(gymnasium.Env):
         start: str = "fixed",
         render_mode: str | None = None,
     ) -> None:
-        if start not in START_MODES:
-            raise ValueError(f"Unknown start: {start!r} (expected one of {START_MODES})")
-        self.start = start
-        if reward not in REWARD_MODES:
-            raise ValueError(f"Unknown reward: {reward!r} (expected one of {REWARD_MODES})")
-        if not valid_gamma(gamma):
-            raise ValueError(f"gamma must lie in (0, 1], got {gamma}")
-        if reach_distance < MIN_REACH:
-            # Figure 1 pays 0.5 for a reachable goal and 0.5 / distance for one only seen: a shorter
-            # reach would pay more for seeing the goal out of reach than for reaching it.
-            raise ValueError(f"reach_distance must be at least {MIN_REACH} m, got {reach_distance}")
-        self.reward_mode = reward
-        self.gamma = gamma
-        if interaction_target not in TARGET_RULES:
-            raise ValueError(f"Unknown interaction_target: {interaction_target!r} (expected one of {TARGET_RULES})")
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"Unknown render_mode: {render_mode!r}")
-        self.obs_mode = obs_mode
-        size = obs_size(obs_mode)
-        self.world = KitchenWorld(scene, fov=fov, visibility_distance=visibility_distance,
+        self.config = config = EnvConfig(scene, obs_mode, interaction_target, fov, visibility_distance,
+                                         reach_distance, None if task is None else tuple(map(tuple, task)), reward,
+                                         gamma, start, cache, render_mode)
+        self.start = config.start
+        self.reward_mode = config.reward
+        self.gamma = config.gamma
+        self.obs_mode = config.obs_mode
+        size = obs_size(config.obs_mode)
+        self.world = KitchenWorld(config.scene, fov=fov, visibility_distance=visibility_distance,
                                   reach_distance=reach_distance, cache=cache)
-        self.interaction_target = interaction_target
+        self.interaction_target = config.interaction_target
         self.cache = cache
         # Only the deterministic target rule has transitions that can be replayed from a table.
         self._replayable = cache and interaction_target == "nearest"
         self.render_mode = render_mode
-        self.config = {"scene": str(scene), "obs_mode": obs_mode, "interaction_target": interaction_target,
-                       "fov": fov, "visibility_distance": visibility_distance, "reach_distance": reach_distance,
-                       "reward": reward, "gamma": gamma, "start": start}
-        raw_task = task if task is not None else [(g["action"], g["object"]) for g in self.world.manifest["task"]]
+        raw_task = config.task or [(g["action"], g["object"]) for g in self.world.manifest["task"]]
         self._task: tuple[SubGoal, ...] = tuple(SubGoal(to_action(a), t) for a, t in raw_task)
-        if not self.task:
-            raise ValueError("a task needs at least one sub-goal")
         for k, goal in enumerate(self.task):
-            if goal.action not in INTERACTION_ACTIONS:
-                raise ValueError(f"task[{k}]: {goal.action.name} is not an interaction action "
-                                 f"(expected one of {[a.name for a in INTERACTION_ACTIONS]})")
             ids = self.world.object_ids(goal.object_type)
             if not ids:
                 raise ValueError(f"{self.world.name}: the task needs a {goal.object_type}, and the kitchen has none")
@@ -223,6 +205,18 @@ class KitchenEnv(gymnasium.Env):
         self._last_view: tuple[Percept | None, int, _View | None] = (None, -1, None)
         self._targets: dict[tuple[int, int], str | None] = {}
         self._sync()
+
+    @classmethod
+    def from_config(cls, config: EnvConfig) -> KitchenEnv:
+        """Make the env a config describes (``KitchenEnv.from_config(env.config)`` makes its twin).
+
+        Args:
+            config: The config.
+
+        Returns:
+            The env.
+        """
+        return cls(**{f.name: getattr(config, f.name) for f in dataclasses.fields(config)})
 
     # -- state ---------------------------------------------------------------------------------
 

@@ -281,7 +281,7 @@ def run_episode(
     """
     if source.get("kind") not in SOURCE_KINDS:
         raise ValueError(f"source kind must be one of {SOURCE_KINDS}, got {source.get('kind')!r}")
-    name = display_name(env.config["scene"])
+    name = display_name(env.config.scene)
     renderer = None
     if frames is not None:
         from kitchen_sim.media.render import FrameRenderer
@@ -314,7 +314,7 @@ def run_episode(
         "version": FORMAT_VERSION,
         "kitchen": name,
         "scene_sha256": scene_sha256(env.world.scene_dir),
-        "env": {**{k: env.config[k] for k in ENV_KEYS}, "scene": _portable_scene(env.config["scene"])},
+        "env": {**{k: getattr(env.config, k) for k in ENV_KEYS}, "scene": _portable_scene(env.config.scene)},
         "seed": seed,
         "start": start,
         "max_steps": max_steps,
@@ -835,7 +835,7 @@ def record_episode(
         ``{"kitchen", "episode", "video", "map", "frames", "summary"}`` with the paths written (or None).
     """
     env = kitchen_env(kitchen, env_config)
-    name = display_name(env.config["scene"])
+    name = display_name(env.config.scene)
     out = Path(out_dir)
     stem = stem or name
     paths = {"episode": out / f"{stem}.json", "video": out / f"{stem}{video}" if video else None,

@@ -289,7 +289,7 @@ def plan(
     try:
         actions, keys, expanded = shortest_path(start, successors, bound, max_states)
     except PlanningError as exc:
-        scene = env.config["scene"]
+        scene = env.config.scene
         if is_spec_path(scene):
             # A spec loads with only its outline, task and start checked; a placement problem (furniture
             # walling the goal off, an object inside a body) shows up here first.

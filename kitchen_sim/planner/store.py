@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import inspect
 import json
 import os
 from collections.abc import Sequence
@@ -35,13 +34,14 @@ from kitchen_sim.core.files import write_text_atomically
 from kitchen_sim.core.manifest import read_manifest
 from kitchen_sim.core.mdp import Pose
 from kitchen_sim.core.paths import assets_dir
+from kitchen_sim.env.config import EnvConfig
 from kitchen_sim.env.kitchen_env import KitchenEnv
 from kitchen_sim.planner.search import DEFAULT_MAX_STATES, Plan, plan
 from kitchen_sim.scenes import display_name, resolve_scene
 
 PLAN_FORMAT = 1
 """The format of a stored plan; a file of another format is ignored."""
-MDP_PARAMETERS = ("fov", "visibility_distance", "reach_distance", "interaction_target")
+MDP_PARAMETERS = EnvConfig.TRANSITION_FIELDS
 """The `KitchenEnv` arguments besides the scene and the task that change its transitions."""
 RUN_PLANS = "plans"
 """The directory of a run that holds the plans it was trained against, one ``<kitchen>.json`` each."""
@@ -88,9 +88,8 @@ def _scene_digest(scene_dir: Path) -> str:
 
 
 def _defaults() -> dict[str, Any]:
-    """`KitchenEnv`'s own defaults of the MDP parameters, read from its signature so they cannot drift."""
-    parameters = inspect.signature(KitchenEnv).parameters
-    return {name: parameters[name].default for name in MDP_PARAMETERS}
+    """The env's own defaults of the MDP parameters, from `EnvConfig`, so they cannot drift."""
+    return EnvConfig().transition_parameters()
 
 
 def plan_key(scene_dir: Path, task: Sequence[tuple[str, str]], parameters: dict[str, Any]) -> str:
@@ -118,7 +117,7 @@ def _key_of(kitchen: str | os.PathLike[str] | KitchenEnv, task: Sequence[tuple[s
         if task is not None or overrides:
             raise ValueError("give the task and env parameters to the KitchenEnv, not with it")
         goals = [(g.action.name, g.object_type) for g in kitchen.task]
-        parameters = {name: kitchen.config[name] for name in MDP_PARAMETERS}
+        parameters = kitchen.config.transition_parameters()
         return plan_key(kitchen.world.scene_dir, goals, parameters)
     unknown = set(overrides) - set(MDP_PARAMETERS)
     if unknown:
