@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from kitchen_sim.core.vocabulary import TYPE_INFO
+
 FACINGS: tuple[str, ...] = ("north", "east", "south", "west")
 #: Yaw in degrees that turns local +y (the front) to face each direction.
 FACING_YAW: dict[str, int] = {"north": 0, "east": -90, "south": 180, "west": 90}
@@ -41,7 +43,6 @@ class Kind:
         placement: ``floor``, ``surface`` (stands on another piece) or ``wall``.
         default_size: Default width, depth and height in metres.
         receptacle: Whether small objects can be placed ``on`` it.
-        openable: Whether it has a door on a revolute joint.
         default_height: Default mounting height of the centre (wall-mounted kinds), metres.
     """
 
@@ -49,8 +50,12 @@ class Kind:
     placement: str
     default_size: tuple[float, float, float]
     receptacle: bool = False
-    openable: bool = False
     default_height: float | None = None
+
+    @property
+    def openable(self) -> bool:
+        """Whether it has a door on a revolute joint: whether its object type is openable."""
+        return self.object_type is not None and TYPE_INFO[self.object_type].openable
 
 
 CATALOGUE: dict[str, Kind] = {
@@ -58,9 +63,9 @@ CATALOGUE: dict[str, Kind] = {
     "island": Kind(None, "floor", (1.6, 0.8, 0.9), receptacle=True),
     "table": Kind(None, "floor", (1.2, 0.8, 0.75), receptacle=True),
     "chair": Kind(None, "floor", (0.45, 0.45, 0.9)),
-    "cabinet": Kind("Cabinet", "floor", (0.6, 0.5, 0.9), receptacle=True, openable=True),
+    "cabinet": Kind("Cabinet", "floor", (0.6, 0.5, 0.9), receptacle=True),
     "wall_shelf": Kind(None, "wall", (0.9, 0.3, 0.03), receptacle=True, default_height=1.5),
-    "fridge": Kind("Fridge", "floor", (0.8, 0.7, 1.8), openable=True),
+    "fridge": Kind("Fridge", "floor", (0.8, 0.7, 1.8)),
     "stove": Kind(None, "floor", (0.76, 0.65, 0.9), receptacle=True),
     "sink": Kind("Sink", "floor", (1.0, 0.6, 0.9), receptacle=True),
     "coffee_machine": Kind("CoffeeMachine", "surface", (0.25, 0.25, 0.35)),

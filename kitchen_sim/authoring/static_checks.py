@@ -22,20 +22,17 @@ from kitchen_sim.authoring.compiler import (
     wall_mount,
 )
 from kitchen_sim.authoring.spec import FurnitureSpec, Problem, SceneSpec
-from kitchen_sim.core.actions import CAPABILITY as ACTION_CAPABILITY
+from kitchen_sim.core.actions import to_action
 from kitchen_sim.core.errors import SpecError
 from kitchen_sim.core.mdp import GRID
 from kitchen_sim.core.outline import point_in_outline
-from kitchen_sim.core.vocabulary import TYPE_INFO
+from kitchen_sim.core.vocabulary import CAPABILITY_OF, TYPE_INFO
 
 TOLERANCE = 0.001
 """Metres two boxes may overlap, or a piece may reach past a wall, before it counts."""
 DOOR_CLEARANCE = 0.065
 """Metres a closed door reaches in front of its piece: hinge offset plus door thickness."""
 
-#: The capability each interaction action needs of its object, as named on `TypeInfo`.
-CAPABILITY: dict[str, str] = {a.name: capability for a, capability in ACTION_CAPABILITY.items()}
-_CAN = {"pickupable": "picked up and dropped", "openable": "opened and closed", "toggleable": "toggled on and off"}
 _FACING_VECTOR = {"north": (0.0, 1.0), "east": (1.0, 0.0), "south": (0.0, -1.0), "west": (-1.0, 0.0)}
 
 
@@ -440,10 +437,11 @@ def _check_task(spec: SceneSpec) -> list[Problem]:
     present = _types_present(spec)
     problems = []
     for k, goal in enumerate(spec.task):
-        needed = CAPABILITY[goal.action]
+        action = to_action(goal.action)
+        needed = CAPABILITY_OF[action].name
         info = TYPE_INFO[goal.object]
-        if not getattr(info, needed):
-            can = [text for cap, text in _CAN.items() if getattr(info, cap)]
+        if not info.can(action):
+            can = [c.phrase for c in info.abilities()]
             problems.append(Problem(f"task[{k}].action", f"{goal.action} needs a {needed} object, and a {goal.object} "
                                                          f"is not {needed} (a {goal.object} can be "
                                                          f"{' or '.join(can) if can else 'looked at only'})"))

@@ -24,15 +24,6 @@ class Actions(IntEnum):
 
 ACTIONS: tuple[Actions, ...] = tuple(Actions)
 INTERACTION_ACTIONS: tuple[Actions, ...] = ACTIONS[6:]
-CAPABILITY: dict[Actions, str] = {
-    Actions.PickupObject: "pickupable",
-    Actions.DropHandObject: "pickupable",
-    Actions.OpenObject: "openable",
-    Actions.CloseObject: "openable",
-    Actions.ToggleObjectOn: "toggleable",
-    Actions.ToggleObjectOff: "toggleable",
-}
-"""What an object must be for each interaction to act on it."""
 
 
 def to_action(value: object) -> Actions:

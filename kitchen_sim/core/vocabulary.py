@@ -7,6 +7,9 @@ with a generated inverse, so adding a type or a property cannot desynchronise th
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
+
+from kitchen_sim.core.actions import Actions
 
 OBJECT_TYPES: tuple[str, ...] = (
     "Apple",
@@ -48,12 +51,75 @@ IDX_TO_TYPE: dict[int, str] = dict(zip(TYPE_TO_IDX.values(), TYPE_TO_IDX.keys(),
 PROPERTY_TO_IDX: dict[str, int] = dict(zip(PROPERTIES, range(len(PROPERTIES)), strict=True))
 IDX_TO_PROPERTY: dict[int, str] = dict(zip(PROPERTY_TO_IDX.values(), PROPERTY_TO_IDX.keys(), strict=True))
 
+
+
+class Capability(NamedTuple):
+    """One thing an object can have done to it.
+
+    Attributes:
+        name: The flag naming it on an object type or object (``"openable"``).
+        actions: The interaction actions it permits.
+        state: The dynamic property those actions change.
+        phrase: What can be done, for messages (``"opened and closed"``).
+    """
+
+    name: str
+    actions: tuple[Actions, ...]
+    state: str
+    phrase: str
+
+
+CAPABILITIES: tuple[Capability, ...] = (
+    Capability("pickupable", (Actions.PickupObject, Actions.DropHandObject), "isPickedUp", "picked up and dropped"),
+    Capability("openable", (Actions.OpenObject, Actions.CloseObject), "isOpen", "opened and closed"),
+    Capability("toggleable", (Actions.ToggleObjectOn, Actions.ToggleObjectOff), "isToggled", "toggled on and off"),
+)
+"""Every capability: the one table that says which actions and which state each one governs."""
+CAPABILITY_OF: dict[Actions, Capability] = {action: c for c in CAPABILITIES for action in c.actions}
+"""The capability an interaction action needs of the object it acts on."""
 #: Properties that actions change; the others are fixed per object by its spec.
-DYNAMIC_PROPERTIES: frozenset[str] = frozenset({"isOpen", "isPickedUp", "isToggled"})
+DYNAMIC_PROPERTIES: frozenset[str] = frozenset(c.state for c in CAPABILITIES)
+
+
+class Capable:
+    """What an object type, or an object, can have done to it: its capability flags, asked as methods.
+
+    A class mixing this in has the boolean attributes ``pickupable``, ``openable`` and ``toggleable``.
+    """
+
+    pickupable: bool
+    openable: bool
+    toggleable: bool
+
+    def can(self, action: Actions) -> bool:
+        """Whether an interaction action can act on this.
+
+        Args:
+            action: An interaction action.
+
+        Returns:
+            True if this has the capability the action needs.
+        """
+        return getattr(self, CAPABILITY_OF[action].name)
+
+    def can_change(self, state: str) -> bool:
+        """Whether an action can change a dynamic property of this (``isOpen`` of an openable, say).
+
+        Args:
+            state: A property of `DYNAMIC_PROPERTIES`.
+
+        Returns:
+            True if this has the capability that governs the property.
+        """
+        return any(getattr(self, c.name) for c in CAPABILITIES if c.state == state)
+
+    def abilities(self) -> tuple[Capability, ...]:
+        """The capabilities this has, in `CAPABILITIES` order."""
+        return tuple(c for c in CAPABILITIES if getattr(self, c.name))
 
 
 @dataclass(frozen=True)
-class TypeInfo:
+class TypeInfo(Capable):
     """What an object type can do, and how it looks.
 
     Attributes:

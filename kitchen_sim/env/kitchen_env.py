@@ -12,9 +12,10 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from kitchen_sim.core.actions import ACTIONS, CAPABILITY, Actions, to_action
+from kitchen_sim.core.actions import ACTIONS, Actions, to_action
 from kitchen_sim.core.mdp import START_MODES, Pose
 from kitchen_sim.core.visibility import HEADING_VECTORS, Percept
+from kitchen_sim.core.vocabulary import CAPABILITY_OF
 from kitchen_sim.env.config import RENDER_MODES, EnvConfig
 from kitchen_sim.env.encoding import encode, obs_size
 from kitchen_sim.sim.camera import camera_frame
@@ -185,7 +186,7 @@ class KitchenEnv(gymnasium.Env):
             ids = self.world.object_ids(goal.object_type)
             if not ids:
                 raise ValueError(f"{self.world.name}: the task needs a {goal.object_type}, and the kitchen has none")
-            capability = CAPABILITY[goal.action]
+            capability = CAPABILITY_OF[goal.action].name
             if not any(getattr(self.world.objects[i], capability) for i in ids):
                 raise ValueError(f"task[{k}]: {goal} needs a {capability} {goal.object_type}, and no "
                                  f"{goal.object_type} in {self.world.name} is {capability}")
@@ -478,7 +479,7 @@ class KitchenEnv(gymnasium.Env):
 
     def _choose_target(self, a: Actions, percept: Percept) -> str | None:
         world = self.world
-        capability = CAPABILITY[a]
+        capability = CAPABILITY_OF[a].name
         reachable = set(percept.reachable)
         fits = [s for s in percept.visible
                 if s.object_id in reachable and s.object_id != world.held
