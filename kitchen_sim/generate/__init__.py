@@ -1,0 +1,1 @@
+"""Procedurally generated kitchens: seeded, validated and solvable specs drawn from task families."""
