@@ -19,7 +19,7 @@ from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, Tr
 from agent.rundir import kitchen_names, read_config
 from kitchen_sim.cli import UsageError, emit, seed
 from kitchen_sim.core.files import check_writable
-from kitchen_sim.episodes.recording import RunPolicy
+from kitchen_sim.episodes.run import RunPolicy
 from kitchen_sim.scenes import KITCHEN_NAMES, resolve_scene, spec_path
 
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from kitchen_sim.core.mdp import MAX_EPISODE_STEPS, OBS_MODES, REWARD_MODES, valid_gamma
 from kitchen_sim.core.mdp import START_MODES as ENV_START_MODES
+from kitchen_sim.env.config import EnvConfig
 from kitchen_sim.scenes import display_name
 
 PROTOCOLS = ("per-kitchen", "multitask")
@@ -261,6 +262,17 @@ class TrainConfig:
         defaults = TrainConfig().to_json()
         changed = {key: value for key, value in self.to_json().items() if defaults.get(key) != value}
         return hashlib.sha256(json.dumps(changed, sort_keys=True).encode()).hexdigest()[:16]
+
+    def env_config(self, kitchen: str) -> EnvConfig:
+        """Return the config of the env the run trains and evaluates in for one of its kitchens.
+
+        Args:
+            kitchen: One of `kitchens`.
+
+        Returns:
+            The kitchen with the run's observation mode, reward and discount.
+        """
+        return EnvConfig(scene=kitchen, obs_mode=self.obs_mode, reward=self.reward, gamma=self.gamma)
 
     def matches(self, digest: object) -> bool:
         """Return whether a checkpoint's ``config_digest`` names this config (in either scheme)."""

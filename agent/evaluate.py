@@ -12,7 +12,8 @@ import numpy as np
 from agent.policy import load_policy
 from agent.rundir import kitchen_names, policy_path, read_config
 from kitchen_sim.env.kitchen_env import KitchenEnv
-from kitchen_sim.episodes.recording import policy_source, record_episode
+from kitchen_sim.episodes.record import record_episode
+from kitchen_sim.episodes.run import policy_source
 from kitchen_sim.planner.store import run_plans
 
 
@@ -80,11 +81,12 @@ def evaluate_run(run_dir: str | os.PathLike[str], *, episodes: bool = True) -> d
     plans = run_plans(config.kitchens, run_dir)
     for scene, name, optimal in zip(config.kitchens, kitchen_names(config), plans, strict=True):
         policy = load_policy(run_dir, name)
-        env = KitchenEnv(scene, obs_mode=config.obs_mode, reward=config.reward, gamma=config.gamma)
+        env = KitchenEnv.from_config(config.env_config(scene))
         try:
             if episodes:
+                out = Path(run_dir) / "episodes"
                 recorded = record_episode(
-                    env, policy, Path(run_dir) / "episodes", stem=name,
+                    env, policy, out / f"{name}.json", video=out / f"{name}.gif", map_png=out / f"{name}.png",
                     source=policy_source(policy_path(run_dir, config, name), run_dir),
                     max_steps=config.max_steps, optimal=optimal.poses, overwrite=True)
                 summary = recorded["summary"]

@@ -12,7 +12,8 @@ import statistics
 import time
 
 from kitchen_sim.env.kitchen_env import KitchenEnv
-from kitchen_sim.episodes.recording import caption_lines, random_policy
+from kitchen_sim.episodes.pictures import caption_lines
+from kitchen_sim.episodes.run import random_policy
 from kitchen_sim.media.render import FrameRenderer, encode_gif
 
 STEPS = 20

@@ -13,7 +13,8 @@ from pathlib import Path
 from agent.config import TUNED, TrainConfig
 from kitchen_sim.core.actions import Actions
 from kitchen_sim.env.kitchen_env import KitchenEnv
-from kitchen_sim.episodes.recording import planner_policy, record_episode
+from kitchen_sim.episodes.record import record_episode
+from kitchen_sim.episodes.run import planner_policy
 from kitchen_sim.media.maps import draw_map
 from kitchen_sim.planner.search import plan
 from kitchen_sim.scenes import KITCHEN_NAMES
@@ -47,11 +48,13 @@ def record_policy_episode() -> None:
             no fails), so the pictures would not show what the policy did.
     """
     config = TrainConfig(**TUNED)
-    env = KitchenEnv("fridge-apple", obs_mode=config.obs_mode, reward=config.reward, gamma=config.gamma)
+    env = KitchenEnv.from_config(config.env_config("fridge-apple"))
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            recorded = record_episode(env, planner_policy([Actions[a] for a in POLICY_ACTIONS]), tmp,
-                                      source={"kind": "policy"}, optimal=plan("fridge-apple").poses)
+            recorded = record_episode(env, planner_policy([Actions[a] for a in POLICY_ACTIONS]),
+                                      Path(tmp) / "fridge-apple.json", video=Path(tmp) / "fridge-apple.gif",
+                                      map_png=Path(tmp) / "fridge-apple.png", source={"kind": "policy"},
+                                      optimal=plan("fridge-apple").poses)
         finally:
             env.close()
         summary = recorded["summary"]

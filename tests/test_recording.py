@@ -17,18 +17,23 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from kitchen_sim.core.errors import EpisodeError
-from kitchen_sim.episodes.recording import (
+from kitchen_sim.env.config import EnvConfig
+from kitchen_sim.env.kitchen_env import KitchenEnv
+from kitchen_sim.episodes.format import (
     COMPARED_FIELDS,
+    ENV_KEYS,
     FORMAT_VERSION,
     dumps,
+    header_config,
     load_episode,
     parse_episode,
-    random_policy,
-    record_episode,
-    replay,
-    replay_file,
     write_episode,
 )
+from kitchen_sim.episodes.pictures import optimal_poses
+from kitchen_sim.episodes.record import record_episode
+from kitchen_sim.episodes.replay import replay, replay_file
+from kitchen_sim.episodes.run import planned, planner_policy, random_policy, run_episode
+from kitchen_sim.planner.search import plan
 from kitchen_sim.scenes import KITCHEN_NAMES
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -108,9 +113,6 @@ def test_changed_scene_is_refused_unless_forced(tmp_path: Path) -> None:
 
 def test_random_episode_with_failures_replays_identically() -> None:
     policy = random_policy(3)
-    from kitchen_sim.env.kitchen_env import KitchenEnv
-    from kitchen_sim.episodes.recording import run_episode
-
     env = KitchenEnv("fridge-apple")
     episode = run_episode(env, policy, source={"kind": "random", "seed": 3}, seed=3, max_steps=40)
     env.close()
@@ -197,12 +199,12 @@ def test_record_and_replay_cli_round_trip_and_refuse_overwrite(tmp_path: Path) -
 
 
 def test_record_episode_writes_episode_video_and_map(tmp_path: Path) -> None:
-    from kitchen_sim.episodes.recording import planner_policy
-    from kitchen_sim.planner.search import plan
-
     actions = plan("lights-off").actions
-    result = record_episode("lights-off", planner_policy(actions), tmp_path / "episodes",
-                            source={"kind": "planner", "optimal_actions": len(actions)})
+    out = tmp_path / "episodes"
+    result = record_episode("lights-off", planner_policy(actions), out / "lo.json", video=out / "lo.gif",
+                            map_png=out / "lo.png", source={"kind": "planner", "optimal_actions": len(actions)})
+    assert (result["episode"], result["video"], result["map"]) == tuple(str(out / f"lo.{x}") for x in
+                                                                       ("json", "gif", "png"))
     assert result["summary"]["success"] and result["summary"]["actions"] == len(actions)
     episode = load_episode(result["episode"])
     frames = iio.imread(result["video"], index=None)[..., :3]
@@ -218,7 +220,10 @@ def test_record_episode_writes_episode_video_and_map(tmp_path: Path) -> None:
     png = Path(result["map"]).read_bytes()
     assert png.startswith(b"\x89PNG")
     with pytest.raises(FileExistsError):
-        record_episode("lights-off", planner_policy(actions), tmp_path / "episodes", source={"kind": "planner"})
+        record_episode("lights-off", planner_policy(actions), out / "other.json", map_png=out / "lo.png",
+                       source={"kind": "planner"})
+    # Refused before the episode ran: nothing was written.
+    assert not (out / "other.json").exists()
 
 
 def test_mp4_without_the_video_extra_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
@@ -231,9 +236,6 @@ def test_mp4_without_the_video_extra_is_a_clear_error(monkeypatch: pytest.Monkey
 
 
 def test_policy_replay_reruns_the_source_and_compares_its_actions() -> None:
-    from kitchen_sim.env.kitchen_env import KitchenEnv
-    from kitchen_sim.episodes.recording import run_episode
-
     env = KitchenEnv("coffee-on")
     episode = run_episode(env, random_policy(5), source={"kind": "random", "seed": 5}, seed=5, max_steps=25)
     env.close()
@@ -327,9 +329,6 @@ def test_mp4_has_one_frame_per_state_and_holds_the_last_by_repeating_it(tmp_path
 
 
 def test_recording_is_byte_for_byte_reproducible() -> None:
-    from kitchen_sim.env.kitchen_env import KitchenEnv
-    from kitchen_sim.episodes.recording import run_episode
-
     texts = []
     for _ in range(2):
         env = KitchenEnv("open-fridge")
@@ -340,27 +339,72 @@ def test_recording_is_byte_for_byte_reproducible() -> None:
 
 
 def test_an_episode_with_a_task_override_replays_identically(tmp_path):
-    # The header always stored the task, but the replay env was built without it, and diverged at
-    # the pickup: the bowl is not the apple.
-    from kitchen_sim.env.kitchen_env import KitchenEnv
-    from kitchen_sim.episodes.recording import (
-        load_episode,
-        optimal_poses,
-        planner_policy,
-        replay,
-        run_episode,
-        write_episode,
-    )
-    from kitchen_sim.planner.search import plan
-
+    # The header always stored the task, but the env config and the replay env dropped it, and the
+    # replay diverged at step 2: the bowl is not the apple.
     env = KitchenEnv("grab-apple", task=[("PickupObject", "Bowl")])
-    result = plan(env)
-    episode = run_episode(env, planner_policy(result.actions), source={"kind": "planner",
-                                                                        "optimal_actions": result.length}, seed=0)
+    assert env.world.object_ids("Bowl"), "grab-apple has no bowl to pick up"
+    policy, source = planned(env)
+    twin = KitchenEnv.from_config(env.config)
+    optimal = plan(twin)
+    twin.close()
+    path = tmp_path / "bowl.json"
+    recorded = record_episode(env, policy, path, source=source)
     env.close()
-    assert episode["summary"]["success"] and episode["task"] == [["PickupObject", "Bowl"]]
-    path = write_episode(episode, tmp_path / "bowl.json")
-    report = replay(load_episode(path))
+    episode = load_episode(path)
+    assert recorded["summary"]["success"] and episode["task"] == [["PickupObject", "Bowl"]]
+    assert header_config(episode).task == (("PickupObject", "Bowl"),)
+    report = replay(episode)
     assert report["identical"], report["first_divergence"]
+    assert replay(episode, policy=True)["identical"]
     # The map's optimal path is the override's too: the plan ends where the bowl is picked up.
-    assert optimal_poses(load_episode(path)) == result.poses
+    assert optimal_poses(header_config(episode)) == optimal.poses
+
+
+def test_the_header_env_is_the_env_config() -> None:
+    env = KitchenEnv("lights-off", obs_mode="goal", reward="potential", gamma=0.9, fov=80.0, reach_distance=1.25)
+    episode = run_episode(env, random_policy(1), source={"kind": "random", "seed": 1}, max_steps=3)
+    env.close()
+    config = env.config.to_dict()
+    assert episode["env"] == {key: config[key] for key in ENV_KEYS}
+    assert header_config(episode) == env.config.replace(task=tuple(tuple(g) for g in episode["task"]))
+    twin = KitchenEnv.from_config(header_config(episode))
+    twin.close()
+    assert twin.config == header_config(episode)
+
+
+def test_env_keys_are_version_1s_and_every_one_is_checked() -> None:
+    from kitchen_sim.episodes import format as episode_format
+
+    # Derived from EnvConfig: a new field that changes behaviour needs a format version bump.
+    assert ENV_KEYS == ("scene", "obs_mode", "interaction_target", "fov", "visibility_distance", "reach_distance",
+                        "reward", "gamma")
+    assert FORMAT_VERSION == 1
+    assert tuple(episode_format._ENV_CHECKS) == ENV_KEYS
+
+
+def test_env_config_round_trips_through_json() -> None:
+    config = EnvConfig(scene="fridge-apple", obs_mode="goal", fov=75.5, task=[("OpenObject", "Fridge")],
+                       reward="potential", gamma=0.95, start="random", cache=False, render_mode="rgb_array")
+    data = json.loads(json.dumps(config.to_dict()))
+    assert EnvConfig.from_dict(data) == config
+    assert EnvConfig.from_dict(EnvConfig().to_dict()) == EnvConfig()
+
+
+@pytest.mark.parametrize(("changes", "field"), [
+    ({"obs_mode": "pixels"}, "obs_mode"), ({"fov": 200}, "fov"), ({"reach_distance": 0.5}, "reach_distance"),
+    ({"gamma": 0}, "gamma"), ({"task": [("Jump", "Apple")]}, "task"), ({"cache": "yes"}, "cache"),
+    ({"colour": "red"}, "colour")])
+def test_bad_env_config_values_name_their_field(changes: dict, field: str) -> None:
+    with pytest.raises(ValueError, match=field):
+        EnvConfig.from_dict({**EnvConfig().to_dict(), **changes})
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda doc: doc["env"].update(obs_mode="pixels"), "bad.json: env: Unknown obs_mode"),
+    (lambda doc: doc["env"].update(reach_distance=0.5), "bad.json: env: reach_distance must be at least"),
+    (lambda doc: doc["task"][0].__setitem__(0, "Jump"), "bad.json: task[0]: unknown action 'Jump'")])
+def test_a_bad_env_value_in_a_header_is_refused_when_read(edit, message: str) -> None:
+    doc = json.loads(_GOLDEN_TEXT)
+    edit(doc)
+    with pytest.raises(EpisodeError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        parse_episode(json.dumps(doc), "bad.json")

@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
 
 from kitchen_sim.cli import UsageError, emit, seed
 from kitchen_sim.cli.extensions import provider
-from kitchen_sim.core.files import check_writable
-from kitchen_sim.core.mdp import OBS_MODES, START_MODES, TARGET_RULES
+from kitchen_sim.core.mdp import MAX_EPISODE_STEPS, OBS_MODES, START_MODES, TARGET_RULES
+from kitchen_sim.env.config import EnvConfig
+from kitchen_sim.episodes.pictures import check_outputs
+from kitchen_sim.episodes.record import record_episode
+from kitchen_sim.episodes.replay import replay_file
+from kitchen_sim.episodes.run import RunPolicy, kitchen_env, planned, policy_source, random_policy
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -53,35 +56,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=replay_command)
 
 
-def _check_outputs(paths: list[str | None], overwrite: bool) -> None:
-    """Refuse before any work is done, so a long recording never ends in a refused write."""
-    for value in paths:
-        if value is not None:
-            check_writable(value, overwrite=overwrite)
-
-
-def _check_media(video: str | None, map_png: str | None) -> None:
-    if video is not None:
-        from kitchen_sim.media.render import check_video_path
-
-        check_video_path(video)
-    if map_png is not None and not map_png.lower().endswith(".png"):
-        raise UsageError(f"{map_png}: --map must end in .png")
-
-
-def _write_media(env: Any, episode: dict[str, Any], frames: list[Any] | None, args: argparse.Namespace) -> None:
-    from kitchen_sim.episodes.recording import draw_episode_map
-    from kitchen_sim.media.render import write_video
-
-    if args.video:
-        write_video(args.video, frames or [], overwrite=args.overwrite)
-        print(f"wrote {args.video} ({len(frames or [])} frames)", file=sys.stderr)
-    if args.map:
-        draw_episode_map(env, episode, args.map, overwrite=args.overwrite)
-        print(f"wrote {args.map}", file=sys.stderr)
-
-
-def load_run_policy(run_dir: str, kitchen: str) -> Any:
+def load_run_policy(run_dir: str, kitchen: str) -> RunPolicy:
     """Load a run directory's policy through the installed learner (see `kitchen_sim.cli.extensions`).
 
     Args:
@@ -89,77 +64,59 @@ def load_run_policy(run_dir: str, kitchen: str) -> Any:
         kitchen: A kitchen of the run.
 
     Returns:
-        The learner's ``RunPolicy``.
+        The learner's `RunPolicy`.
     """
     return provider("load_run_policy", f"{run_dir}: recording a trained policy")(run_dir, kitchen)
 
 
 def record_command(args: argparse.Namespace) -> int:
     """Record one episode."""
-    from kitchen_sim.episodes.recording import (
-        MAX_EPISODE_STEPS,
-        kitchen_env,
-        planner_policy,
-        policy_source,
-        random_policy,
-        run_episode,
-        write_episode,
-    )
-
     chosen = sum((args.run_dir is not None, args.planner, args.random))
     if chosen != 1:
         raise UsageError("record: give exactly one of RUN_DIR, --planner or --random")
-    args.max_steps_given = args.max_steps is not None
-    if args.max_steps is None:
-        args.max_steps = MAX_EPISODE_STEPS
-    if args.max_steps <= 0:
+    if args.max_steps is not None and args.max_steps <= 0:
         raise UsageError(f"--max-steps must be positive, got {args.max_steps}")
     if not args.out.lower().endswith(".json"):
         raise UsageError(f"{args.out}: --out must end in .json")
     if args.planner and args.start != "fixed":
         raise UsageError("--start random: the planner's plan starts from the kitchen's fixed start; drop it")
-    _check_media(args.video, args.map)
-    _check_outputs([args.out, args.video, args.map], args.overwrite)
-    config: dict[str, Any] = {}
-    scene = args.kitchen
-    max_steps = args.max_steps
+    check_outputs([args.out], video=args.video, map_png=args.map, overwrite=args.overwrite)
+    config = EnvConfig(scene=args.kitchen)
+    max_steps = args.max_steps or MAX_EPISODE_STEPS
     if args.run_dir is not None:
         if not Path(args.run_dir).is_dir():
             raise UsageError(f"{args.run_dir}: no such run directory")
         if args.obs_mode:
             raise UsageError("--obs-mode: a run's policy acts in the observation mode it was trained with")
         loaded = load_run_policy(args.run_dir, args.kitchen)
-        config.update(loaded.env_config)
-        scene = loaded.scene
-        max_steps = args.max_steps if args.max_steps_given else loaded.max_steps
+        config, max_steps = loaded.env_config, args.max_steps or loaded.max_steps
     if args.obs_mode:
-        config["obs_mode"] = args.obs_mode
+        config = config.replace(obs_mode=args.obs_mode)
     if args.interaction_target:
-        config["interaction_target"] = args.interaction_target
-    env = kitchen_env(scene, config)
+        config = config.replace(interaction_target=args.interaction_target)
+    env = kitchen_env(config.scene, config)
     try:
         if args.planner:
-            from kitchen_sim.planner.search import plan
-
             print(f"planning {args.kitchen} ...", file=sys.stderr)
-            result = plan(env)
-            policy, source = planner_policy(result.actions), {"kind": "planner", "optimal_actions": result.length}
+            policy, source = planned(env)
         elif args.random:
             policy, source = random_policy(args.seed), {"kind": "random", "seed": args.seed}
         else:
             policy, source = loaded.act, policy_source(loaded.checkpoint, args.run_dir)
-        frames: list[Any] | None = [] if args.video else None
-        episode = run_episode(env, policy, source=source, seed=args.seed, start=args.start,
-                              max_steps=max_steps, frames=frames, top_down=not args.no_top_down)
-        write_episode(episode, args.out, overwrite=args.overwrite)
-        print(f"wrote {args.out}", file=sys.stderr)
-        _write_media(env, episode, frames, args)
+        recorded = record_episode(env, policy, args.out, source=source, seed=args.seed, start=args.start,
+                                  max_steps=max_steps, video=args.video, map_png=args.map,
+                                  top_down=not args.no_top_down, overwrite=args.overwrite)
     finally:
         env.close()
-    summary = episode["summary"]
-    doc = {"out": args.out, "kitchen": episode["kitchen"], "source": episode["source"], "summary": summary,
-           "video": args.video, "frames": len(frames) if frames is not None else 0, "map": args.map}
-    text = (f"{episode['kitchen']} ({source['kind']}): {'success' if summary['success'] else 'no success'} in "
+    print(f"wrote {args.out}", file=sys.stderr)
+    if args.video:
+        print(f"wrote {args.video} ({recorded['frames']} frames)", file=sys.stderr)
+    if args.map:
+        print(f"wrote {args.map}", file=sys.stderr)
+    summary = recorded["summary"]
+    doc = {"out": args.out, "kitchen": recorded["kitchen"], "source": source, "summary": summary,
+           "video": args.video, "frames": recorded["frames"], "map": args.map}
+    text = (f"{recorded['kitchen']} ({source['kind']}): {'success' if summary['success'] else 'no success'} in "
             f"{summary['actions']} actions, {summary['fails']} fails, return {summary['return']:+.3f} -> {args.out}")
     emit(args, doc, text)
     return 0
@@ -167,37 +124,19 @@ def record_command(args: argparse.Namespace) -> int:
 
 def replay_command(args: argparse.Namespace) -> int:
     """Replay an episode file; exit 1 when it diverges."""
-    from kitchen_sim.episodes.recording import (
-        check_scene,
-        compare_episodes,
-        episode_env,
-        load_episode,
-        rerun,
-        source_policy,
-    )
-
-    _check_media(args.video, args.map)
-    _check_outputs([args.video, args.map], args.overwrite)
-    episode = load_episode(args.file)
-    env = episode_env(episode, args.file)
-    try:
-        changed = check_scene(episode, env, force=args.force, where=args.file)
-        frames: list[Any] | None = [] if args.video else None
-        actor = (source_policy(episode, env, force=args.force, where=args.file, load_run=load_run_policy)
-                 if args.policy else None)
-        replayed = rerun(episode, env, policy=actor, frames=frames, top_down=not args.no_top_down)
-        result = {**compare_episodes(episode, replayed, actions=args.policy), "scene_changed": changed}
-        _write_media(env, replayed, frames, args)
-    finally:
-        env.close()
-    doc = {"file": args.file, "kitchen": episode["kitchen"], **result}
+    result = replay_file(args.file, force=args.force, policy=args.policy, load_run=load_run_policy,
+                         video=args.video, map_png=args.map, top_down=not args.no_top_down,
+                         overwrite=args.overwrite)
+    for path in (args.video, args.map):
+        if path:
+            print(f"wrote {path}", file=sys.stderr)
     div = result["first_divergence"]
     if div is None:
         text = f"{args.file}: identical ({result['steps']} steps)"
     else:
         text = (f"{args.file}: diverges at step {div['step']}, field {div['field']}: recorded {div['recorded']!r}, "
                 f"replayed {div['replayed']!r} ({result['differing_steps']} of {result['steps'] + 1} states differ)")
-    if changed:
+    if result["scene_changed"]:
         text += " [scene changed since recording; --force]"
-    emit(args, doc, text)
+    emit(args, result, text)
     return 0 if result["identical"] else 1

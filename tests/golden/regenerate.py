@@ -11,7 +11,8 @@ import sys
 from pathlib import Path
 
 from kitchen_sim.env.kitchen_env import KitchenEnv
-from kitchen_sim.episodes.recording import planner_policy, run_episode, write_episode
+from kitchen_sim.episodes.format import write_episode
+from kitchen_sim.episodes.run import planner_policy, run_episode
 from kitchen_sim.planner.search import plan
 from kitchen_sim.scenes import KITCHEN_NAMES
 
