@@ -33,7 +33,7 @@ def learner_steps_per_s(kitchen: str = "grab-apple", steps: int = 5000, seed: in
     config = TrainConfig(kitchens=(kitchen,), episodes=10**6, seed=seed, fast_update=fast_update)
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(config, tmp)
-        env = KitchenEnv(kitchen, obs_mode=config.obs_mode)
+        env = KitchenEnv.from_config(config.env_config(kitchen))
         trainer.kitchens = [KitchenProgress(kitchen, optimal_actions=0)]
         trainer._fresh_phase(int(env.action_space.n))
         trainer._episode(0, env)

@@ -154,8 +154,7 @@ class Trainer:
     def _run_phase(self, metrics: TextIO) -> None:
         config = self.config
         group = self.phases[self.phase]
-        envs = {i: KitchenEnv(config.kitchens[i], obs_mode=config.obs_mode, reward=config.reward,
-                                 gamma=config.gamma) for i in group}
+        envs = {i: KitchenEnv.from_config(config.env_config(config.kitchens[i])) for i in group}
         if self.learner is None:
             self._fresh_phase(int(envs[group[0]].action_space.n))
         label = "multitask" if len(group) > 1 else self.names[group[0]]
