@@ -8,7 +8,8 @@ import time
 import torch
 
 from agent.config import TrainConfig
-from agent.train import KitchenProgress, Trainer
+from agent.stopping import KitchenProgress
+from agent.train import Trainer
 from kitchen_sim.env.kitchen_env import KitchenEnv
 
 
@@ -35,11 +36,11 @@ def learner_steps_per_s(kitchen: str = "grab-apple", steps: int = 5000, seed: in
         trainer = Trainer(config, tmp)
         env = KitchenEnv.from_config(config.env_config(kitchen))
         trainer.kitchens = [KitchenProgress(kitchen, optimal_actions=0)]
-        trainer._fresh_phase(int(env.action_space.n))
-        trainer._episode(0, env)
+        trainer.start_phase(int(env.action_space.n))
+        trainer.play_episode(0, env)
         start_t, start = trainer.t, time.perf_counter()
         while trainer.t - start_t < steps:
-            trainer._episode(0, env)
+            trainer.play_episode(0, env)
         elapsed = time.perf_counter() - start
         env.close()
     return (trainer.t - start_t) / elapsed

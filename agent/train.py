@@ -7,9 +7,12 @@ and the phase's name, so a kitchen trains the same whether or not other kitchens
 
 After every ``eval_interval`` rounds the greedy policy is rolled out from each kitchen's fixed start
 and compared with the planner's optimal length. The best policy so far is saved (ties go to the
-newest); with ``until_optimal`` the phase ends after ``patience`` optimal evaluations in a row.
-Resumable state is saved every ``checkpoint_interval`` rounds and when a phase ends; ``resume``
-truncates ``metrics.csv`` to that state and replays the rest exactly.
+newest); `agent.stopping` decides when the phase ends or restarts. Steps reach the replay buffer
+through `agent.nstep`. Resumable state is saved every ``checkpoint_interval`` rounds and when a
+phase ends; ``resume`` truncates ``metrics.csv`` to that state and replays the rest exactly.
+
+`Trainer.start_phase` and `Trainer.play_episode` are the seams for driving training outside a run
+(`agent.throughput` times them).
 """
 
 from __future__ import annotations
@@ -19,9 +22,9 @@ import os
 import sys
 import time
 import zlib
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, NamedTuple, TextIO
 
 import numpy as np
 import torch
@@ -31,10 +34,12 @@ from agent.checkpoint import load_checkpoint, save_checkpoint
 from agent.config import TrainConfig, epsilon
 from agent.evaluate import Rollout, evaluate_run, greedy_rollout, is_optimal
 from agent.learner import DoubleDQN
+from agent.nstep import NStepAccumulator
 from agent.plots import write_plots
 from agent.policy import POLICY_KIND
 from agent.replay_buffer import ReplayBuffer
 from agent.rundir import CONFIG, EVAL, METRICS, STATE, kitchen_names, policy_path, read_config
+from agent.stopping import KitchenProgress, StoppingTracker
 from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.core.files import write_text_atomically
 from kitchen_sim.env.encoding import obs_size
@@ -44,40 +49,40 @@ from kitchen_sim.planner.store import run_plans
 METRIC_FIELDS = ("kitchen", "episode", "return", "avg_return_100", "goals", "actions", "fails", "epsilon", "success",
                  "eval_actions", "eval_fails")
 STATE_KIND = "train-state"
-Pending = tuple[np.ndarray, int, float]
-"""One step awaiting its n-step return: observation, action, reward."""
-WINDOW = 100
 
 
-@dataclass
-class KitchenProgress:
-    """Per-kitchen counters, kept in the resumable state as JSON.
+class EpisodeResult(NamedTuple):
+    """One training episode, as its ``metrics.csv`` row reports it.
 
     Attributes:
-        name: Short kitchen name.
-        optimal_actions: The planner's optimal plan length.
-        episodes: Training episodes played.
-        goals: Episodes that completed the task.
-        returns: Returns of the last 100 episodes.
-        successes: Success flags of the last 100 episodes.
-        episodes_to_optimal: Episodes played when the final run of optimal evaluations began, if one did.
-        wall_clock_s: Seconds spent training its phase (per-kitchen protocol; shared in multitask).
-        stopped_by: Why its phase ended: ``optimal``, ``plateau`` or ``episodes`` (the cap N).
-        restarts: Fresh networks its phase started after a plateau above the optimum (``restarts``).
-        lr_drops: Plateaus that reduced the learning rate instead of ending the phase.
+        kitchen: Short kitchen name.
+        episode: The kitchen's training episodes so far, this one included.
+        ret: The episode's undiscounted env return (without ``step_cost``).
+        avg_return_100: The kitchen's mean return over its last 100 episodes.
+        goals: The kitchen's episodes that completed the task, so far.
+        actions: Actions taken.
+        fails: Actions that failed.
+        epsilon: The exploration rate after the episode.
+        success: Whether it completed the task.
     """
 
-    name: str
-    optimal_actions: int
-    episodes: int = 0
-    goals: int = 0
-    returns: list[float] = field(default_factory=list)
-    successes: list[int] = field(default_factory=list)
-    episodes_to_optimal: int | None = None
-    wall_clock_s: float = 0.0
-    stopped_by: str = ""
-    restarts: int = 0
-    lr_drops: int = 0
+    kitchen: str
+    episode: int
+    ret: float
+    avg_return_100: float
+    goals: int
+    actions: int
+    fails: int
+    epsilon: float
+    success: bool
+
+
+def metrics_row(result: EpisodeResult, evaluation: Rollout | None) -> str:
+    """Return the ``metrics.csv`` line (`METRIC_FIELDS`) of an episode and the evaluation after it, if any."""
+    evaluated = ("", "") if evaluation is None else (evaluation.actions, evaluation.fails)
+    values = (result.kitchen, result.episode, f"{result.ret:.4f}", f"{result.avg_return_100:.4f}", result.goals,
+              result.actions, result.fails, f"{result.epsilon:.6f}", int(result.success), *evaluated)
+    return ",".join(str(v) for v in values) + "\n"
 
 
 class Trainer:
@@ -87,6 +92,18 @@ class Trainer:
         config: The run's config.
         run_dir: The run directory; only files under it are written.
         progress: Show a tqdm bar on stderr.
+
+    Attributes:
+        kitchens: Each kitchen's progress, in the config's order (`start` or `load_state` fills it).
+        phases: The kitchen indices each phase trains.
+        phase: The phase being trained; ``len(phases)`` once all are done.
+        round: Rounds (one episode of each of the phase's kitchens) this attempt has played.
+        t: Env steps this attempt's network has taken (its epsilon schedule).
+        rows: Rows written to ``metrics.csv``.
+        stopping: The phase's evaluation record and stopping rules.
+        learner: The attempt's network, or None between phases.
+        buffer: Its replay buffer, or None between phases.
+        nstep: The n-step accumulator that feeds ``buffer``, or None between phases.
     """
 
     def __init__(self, config: TrainConfig, run_dir: str | os.PathLike[str], *, progress: bool = False) -> None:
@@ -102,18 +119,13 @@ class Trainer:
         self.phase = 0
         self.round = 0
         self.t = 0
-        self.streak = 0
-        self.streak_start = 0
-        self.best: list[float] | None = None  # this attempt's best evaluation, for the plateau stop
-        self.kept: list[float] | None = None  # the saved policy's evaluation, over all attempts
-        self.since_best = 0
-        self.lr_drops = 0
-        self.attempt = 0
         self.rows = 0
+        self.stopping = StoppingTracker(config)
         self.kitchens: list[KitchenProgress] = []
         self.rng = np.random.default_rng()
         self.learner: DoubleDQN | None = None
         self.buffer: ReplayBuffer | None = None
+        self.nstep: NStepAccumulator | None = None
 
     # -- the run -------------------------------------------------------------------------------
 
@@ -122,8 +134,7 @@ class Trainer:
         if (self.run_dir / CONFIG).exists():
             raise FileExistsError(f"{self.run_dir} already holds a run (use --resume {self.run_dir} to continue it)")
         # Planned first: a kitchen whose task cannot be done leaves no half-made run behind.
-        self.kitchens = [KitchenProgress(name, optimal.length) for name, optimal in
-                         zip(self.names, run_plans(self.config.kitchens, self.run_dir), strict=True)]
+        self._plan_kitchens()
         self.run_dir.mkdir(parents=True, exist_ok=True)
         write_text_atomically(self.run_dir / CONFIG, json.dumps(self.config.to_json(), indent=2) + "\n")
         write_text_atomically(self.run_dir / METRICS, ",".join(METRIC_FIELDS) + "\n")
@@ -154,9 +165,10 @@ class Trainer:
     def _run_phase(self, metrics: TextIO) -> None:
         config = self.config
         group = self.phases[self.phase]
+        kitchens = [self.kitchens[i] for i in group]
         envs = {i: KitchenEnv.from_config(config.env_config(config.kitchens[i])) for i in group}
         if self.learner is None:
-            self._fresh_phase(int(envs[group[0]].action_space.n))
+            self.start_phase(int(envs[group[0]].action_space.n))
         label = "multitask" if len(group) > 1 else self.names[group[0]]
         bar = tqdm(total=config.episodes * len(group), initial=self.round * len(group), desc=self._bar_label(label),
                    file=sys.stderr, disable=not self.progress, dynamic_ncols=True, leave=True)
@@ -164,28 +176,28 @@ class Trainer:
         try:
             stop = False
             while self.round < config.episodes and not stop:
-                rows = [self._episode(i, envs[i]) for i in group]
+                results = [self.play_episode(i, envs[i]) for i in group]
                 bar.update(len(group))
                 self.round += 1
+                evaluations: list[Rollout | None] = [None] * len(group)
                 if self.round % config.eval_interval == 0 or self.round == config.episodes:
-                    stop = self._evaluate(group, envs, rows)
-                    if self._should_restart(group, stop):
+                    evaluations, stop = self.evaluate(envs)
+                    if self.stopping.should_restart(kitchens, stop, self.round):
                         # Stuck above the optimum, or never once successful: a fresh network (its own
                         # seed) gets to beat the best policy kept.
-                        self.attempt += 1
-                        for i in group:
-                            self.kitchens[i].restarts = self.attempt
-                        self._fresh_phase(self.learner.n_actions, keep_best=True)
+                        n_actions = self.learner.n_actions
+                        self.stopping.restart(kitchens)
+                        self._start_attempt(n_actions)
                         # The new attempt has the whole episode budget again.
                         bar.total = bar.n + config.episodes * len(group)
                         bar.set_description_str(self._bar_label(label), refresh=False)
                         stop = False
-                for row in rows:
-                    metrics.write(",".join(str(row[f]) for f in METRIC_FIELDS) + "\n")
-                self.rows += len(rows)
+                for result, evaluation in zip(results, evaluations, strict=True):
+                    metrics.write(metrics_row(result, evaluation))
+                self.rows += len(results)
                 metrics.flush()
-                k = self.kitchens[group[-1]]
-                bar.set_postfix_str(f"{self.names[group[-1]]} avg100={np.mean(k.returns):.2f} "
+                k = kitchens[-1]
+                bar.set_postfix_str(f"{k.name} avg100={np.mean(k.returns):.2f} "
                                     f"success={np.mean(k.successes):.0%} eps={epsilon(config, self.t):.3f}",
                                     refresh=False)
                 if not stop and self.round < config.episodes and self.round % config.checkpoint_interval == 0:
@@ -199,171 +211,129 @@ class Trainer:
         self._add_time(group, clock)
         self.phase += 1
         self.round = 0
-        self.attempt = 0
+        self.stopping.end_phase()
         self.learner = None
         self.buffer = None
+        self.nstep = None
         self._save_state()
 
     def _bar_label(self, label: str) -> str:
         """The progress bar's label: the phase, and the attempt when restarts are allowed."""
         restarts = self.config.restarts if self.config.until_optimal else 0
-        return f"{label} attempt {self.attempt + 1}/{restarts + 1}" if restarts else label
-
-    def _should_restart(self, group: list[int], stop: bool) -> bool:
-        """Whether the attempt that was just evaluated gives way to a fresh network.
-
-        It does, while restarts remain, when it stopped on a plateau above the optimum, or when its
-        greedy policy has not once completed every kitchen after ``restart_unsolved`` of its budget.
-        """
-        config = self.config
-        if not config.until_optimal or self.attempt >= config.restarts:
-            return False
-        if stop:
-            return self.kitchens[group[0]].stopped_by == "plateau"
-        never_solved = self.best is None or self.best[0] < len(group)
-        late = self.round >= config.restart_unsolved * config.episodes
-        return bool(config.restart_unsolved) and never_solved and late
-
-    def _fresh_phase(self, n_actions: int, *, keep_best: bool = False) -> None:
-        """Start the phase's network, buffer and schedule afresh; a restart keeps the saved policy's score."""
-        group = self.phases[self.phase]
-        name = "multitask" if len(group) > 1 else self.names[group[0]]
-        # A restart's attempt number joins the seed; the first attempt keeps the seed it always had.
-        entropy = [self.config.seed, zlib.crc32(name.encode())] + [self.attempt] * (self.attempt > 0)
-        seq = np.random.SeedSequence(entropy)
-        torch.manual_seed(int(seq.generate_state(1)[0]))
-        self.rng = np.random.default_rng(seq)
-        self.learner = DoubleDQN(self.obs_dim, n_actions, self.config)
-        self.buffer = ReplayBuffer(self.config.buffer_size, self.obs_dim)
-        self.t = 0
-        self.streak = 0
-        self.streak_start = 0
-        self.best = None
-        if not keep_best:
-            self.kept = None
-        self.since_best = 0
-        self.lr_drops = 0
-        self.round = 0
+        return f"{label} attempt {self.stopping.attempt + 1}/{restarts + 1}" if restarts else label
 
     def _add_time(self, group: list[int], since: float) -> None:
         for i in group:
             self.kitchens[i].wall_clock_s += time.perf_counter() - since
 
-    def _episode(self, index: int, env: KitchenEnv) -> dict[str, Any]:
-        """Play and learn from one episode; return its metrics row (without the eval columns)."""
-        config, learner, buffer, rng = self.config, self.learner, self.buffer, self.rng
-        assert learner is not None and buffer is not None
+    # -- one phase -----------------------------------------------------------------------------
+
+    def start_phase(self, n_actions: int) -> None:
+        """Start the current phase's first attempt, with nothing kept from an earlier phase.
+
+        Args:
+            n_actions: The kitchens' action count.
+        """
+        self.stopping.start_phase()
+        self._start_attempt(n_actions)
+
+    def _start_attempt(self, n_actions: int) -> None:
+        """Start a fresh network, buffer and schedule, seeded from the run, the phase and the attempt."""
+        group = self.phases[self.phase]
+        name = "multitask" if len(group) > 1 else self.names[group[0]]
+        attempt = self.stopping.attempt
+        # A restart's attempt number joins the seed; the first attempt keeps the seed it always had.
+        entropy = [self.config.seed, zlib.crc32(name.encode())] + [attempt] * (attempt > 0)
+        seq = np.random.SeedSequence(entropy)
+        torch.manual_seed(int(seq.generate_state(1)[0]))
+        self.rng = np.random.default_rng(seq)
+        self.learner = DoubleDQN(self.obs_dim, n_actions, self.config)
+        self._new_buffer()
+        self.t = 0
+        self.stopping.start_attempt()
+        self.round = 0
+
+    def _new_buffer(self) -> ReplayBuffer:
+        """Start an empty replay buffer and the n-step accumulator that feeds it; return the buffer."""
+        self.buffer = ReplayBuffer(self.config.buffer_size, self.obs_dim)
+        self.nstep = NStepAccumulator(self.buffer, self.config.n_step, self.config.gamma)
+        return self.buffer
+
+    def play_episode(self, index: int, env: KitchenEnv) -> EpisodeResult:
+        """Play one training episode of a kitchen of the current phase, learning at every step.
+
+        `start_phase` (or `load_state` mid-phase) must have been called. The episode counts in
+        ``kitchens[index]``; evaluation is separate (`evaluate`).
+
+        Args:
+            index: The kitchen's index in the config.
+            env: Its env, built with the run's observation mode, reward and discount.
+
+        Returns:
+            The episode's metrics.
+        """
+        config, learner, buffer, nstep, rng = self.config, self.learner, self.buffer, self.nstep, self.rng
+        assert learner is not None and buffer is not None and nstep is not None
+        k = self.kitchens[index]
         start = config.train_start
         if start == "alternate":  # random starts for coverage, every other episode from the fixed start
-            start = "random" if self.kitchens[index].episodes % 2 == 0 else "fixed"
+            start = "random" if k.episodes % 2 == 0 else "fixed"
         options: dict[str, Any] = {"start": start}
         if start == "random" and config.subgoal_starts and len(env.task) > 1:
             options["subgoal"] = int(rng.integers(len(env.task)))
         obs, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
         ret, fails, actions, terminated = 0.0, 0, 0, False
-        pending: list[Pending] = []  # the last n steps
         while actions < config.max_steps and not terminated:
             action = learner.act(obs, epsilon(config, self.t), rng)
             next_obs, env_reward, terminated, _, info = env.step(action)
-            reward = env_reward - config.step_cost
             actions += 1
             truncated = actions == config.max_steps and not terminated
-            pending.append((obs, action, reward))
-            # Store the oldest pending step once it spans n steps, and all of them when the episode ends.
-            self._store_returns(pending, next_obs, terminated=terminated, truncated=truncated,
-                                every=terminated or truncated)
+            nstep.push(obs, action, env_reward - config.step_cost, next_obs, terminated=terminated,
+                       truncated=truncated)
             self.t += 1
             if len(buffer) >= config.learning_starts:
                 learner.update(buffer.sample(config.batch_size, rng))
             ret += env_reward
             fails += int(info["failed"])
             obs = next_obs
-        k = self.kitchens[index]
-        k.episodes += 1
-        k.goals += int(terminated)
-        k.returns = (k.returns + [ret])[-WINDOW:]
-        k.successes = (k.successes + [int(terminated)])[-WINDOW:]
-        return {"kitchen": k.name, "episode": k.episodes, "return": f"{ret:.4f}",
-                "avg_return_100": f"{sum(k.returns) / len(k.returns):.4f}", "goals": k.goals, "actions": actions,
-                "fails": fails, "epsilon": f"{epsilon(config, self.t):.6f}", "success": int(terminated),
-                "eval_actions": "", "eval_fails": ""}
+        k.record_episode(ret, terminated)
+        return EpisodeResult(k.name, k.episodes, ret, k.average_return(), k.goals, actions, fails,
+                             epsilon(config, self.t), terminated)
 
-    def _store_returns(self, pending: list[Pending], next_obs: np.ndarray, *,
-                       terminated: bool, truncated: bool, every: bool) -> None:
-        """Move pending steps into the buffer as discounted returns that bootstrap from ``next_obs``.
+    def evaluate(self, envs: dict[int, KitchenEnv]) -> tuple[list[Rollout], bool]:
+        """Evaluate the greedy policy on the current phase's kitchens and apply the stopping rules.
 
-        The oldest step is stored once it spans ``n_step`` steps; with ``every``, all of them are, each
-        with its own horizon (the episode ended).
+        The policy is saved if it scores at least as well as the one kept; with ``eval_target`` the
+        target network is rolled out too and the better of the two counts (ties: the online one).
+
+        Args:
+            envs: The phase's envs, by kitchen index.
+
+        Returns:
+            The counted network's rollouts, one per kitchen of the phase, and whether the phase stops.
         """
-        assert self.buffer is not None
-        gamma = self.config.gamma
-        while pending and (every or len(pending) == self.config.n_step):
-            ret_n = 0.0
-            for _, _, r in reversed(pending):
-                ret_n = r + gamma * ret_n
-            first_obs, first_action, _ = pending.pop(0)
-            self.buffer.add(first_obs, first_action, ret_n, next_obs, terminated, truncated, len(pending) + 1)
-
-    def _evaluate(self, group: list[int], envs: dict[int, KitchenEnv], rows: list[dict[str, Any]]) -> bool:
-        """Evaluate the greedy policy on the phase's kitchens; save it if best; return whether to stop."""
         assert self.learner is not None
+        group = self.phases[self.phase]
         networks = [("online", self.learner.greedy)]
         if self.config.eval_target:
             networks.append(("target", self.learner.greedy_target))
         chosen: tuple[list[float], str, list[Rollout]] | None = None
         for network, policy in networks:
             trial = [greedy_rollout(envs[i], policy, self.config.max_steps) for i in group]
-            trial_score = self._score(trial)
+            trial_score = score(trial)
             if chosen is None or trial_score > chosen[0]:
                 chosen = (trial_score, network, trial)
         assert chosen is not None
-        score, network, results = chosen
-        for row, result in zip(rows, results, strict=True):
-            row["eval_actions"], row["eval_fails"] = result.actions, result.fails
-        optimal = all(is_optimal(r, self.kitchens[i].optimal_actions) for i, r in zip(group, results, strict=True))
-        if optimal:
-            if self.streak == 0:
-                self.streak_start = self.kitchens[group[0]].episodes
-            self.streak += 1
-        else:
-            self.streak = 0
-        if self.best is None or score > self.best:
-            self.since_best = 0
-        else:
-            self.since_best += 1
-        if self.best is None or score >= self.best:
-            self.best = score
-        if self.kept is None or score >= self.kept:
-            self.kept = score
+        rank, network, results = chosen
+        kitchens = [self.kitchens[i] for i in group]
+        optimal = all(is_optimal(r, k.optimal_actions) for k, r in zip(kitchens, results, strict=True))
+        verdict = self.stopping.observe(kitchens, rank, optimal)
+        if verdict.keep:
             self._save_policy(group, results, network)
-        if optimal:
-            for i in group:
-                self.kitchens[i].episodes_to_optimal = self.streak_start
-        else:
-            for i in group:
-                self.kitchens[i].episodes_to_optimal = None
-        plateaued = (self.config.plateau > 0 and self.best[0] == len(group)
-                     and self.since_best >= self.config.plateau)
-        if plateaued and self.lr_drops < self.config.plateau_lr_drops:
-            # Reduce-on-plateau: a smaller step resolves the ~1 % value gap between an optimal plan and
-            # one a step longer, which the larger step that learned the task quickly keeps jumping over.
-            self.lr_drops += 1
-            self.since_best = 0
-            plateaued = False
+        if verdict.drop_lr:
             for param_group in self.learner.optimizer.param_groups:
                 param_group["lr"] *= self.config.plateau_lr_factor
-            for i in group:
-                self.kitchens[i].lr_drops = self.lr_drops
-        stop = self.config.until_optimal and (self.streak >= self.config.patience or plateaued)
-        for i in group:
-            self.kitchens[i].stopped_by = ("optimal" if self.streak >= self.config.patience else "plateau") if stop \
-                else "episodes"
-        return stop
-
-    @staticmethod
-    def _score(results: list[Rollout]) -> list[float]:
-        """Rank an evaluation: kitchens solved, then fewer actions, then fewer fails."""
-        return [sum(r.success for r in results), -sum(r.actions for r in results), -sum(r.fails for r in results)]
+        return results, verdict.stop
 
     def _save_policy(self, group: list[int], results: list[Rollout], network: str) -> None:
         assert self.learner is not None
@@ -383,9 +353,7 @@ class Trainer:
             state["learner"] = self.learner.state_dict()
             state["buffer"] = self.buffer.state_dict()
         meta = {"kind": STATE_KIND, "config_digest": self.config.digest(), "phase": self.phase, "round": self.round,
-                "t": self.t, "streak": self.streak, "streak_start": self.streak_start, "best": self.best,
-                "kept": self.kept, "since_best": self.since_best, "lr_drops": self.lr_drops, "attempt": self.attempt,
-                "rows": self.rows,
+                "t": self.t, **self.stopping.state_dict(), "rows": self.rows,
                 "kitchens": [asdict(k) for k in self.kitchens],
                 "rng": self.rng.bit_generator.state, "n_actions": self.learner.n_actions if self.learner else None}
         save_checkpoint(self.run_dir / STATE, state, meta)
@@ -393,22 +361,25 @@ class Trainer:
     def load_state(self) -> None:
         """Restore the latest resumable state and truncate ``metrics.csv`` to match it.
 
+        A run interrupted before its first resumable state restarts its work from the beginning.
+
         Raises:
-            CheckpointError: If the state is missing, corrupt, or from another config.
+            CheckpointError: If the state is corrupt or from another config, or both it and ``metrics.csv``
+                are missing.
         """
         path = self.run_dir / STATE
+        if not path.is_file() and (self.run_dir / METRICS).is_file():
+            self._plan_kitchens()
+            self._truncate_metrics()
+            return
         state, meta = load_checkpoint(path, kind=STATE_KIND)
         if not self.config.matches(meta.get("config_digest")):
             raise CheckpointError(f"{path}: was written by another config (digest {meta.get('config_digest')}, "
                                   f"{self.run_dir / CONFIG} has {self.config.digest()})")
         try:
             self.phase, self.round, self.t = meta["phase"], meta["round"], meta["t"]
-            self.streak, self.streak_start, self.best = meta["streak"], meta["streak_start"], meta["best"]
-            self.kept = meta.get("kept", self.best)
+            self.stopping.load_state_dict(meta)
             self.rows = meta["rows"]
-            self.since_best = meta.get("since_best", 0)
-            self.lr_drops = meta.get("lr_drops", 0)
-            self.attempt = meta.get("attempt", 0)
             self.kitchens = [KitchenProgress(**k) for k in meta["kitchens"]]
             self.rng = np.random.default_rng()
             self.rng.bit_generator.state = meta["rng"]
@@ -416,11 +387,15 @@ class Trainer:
             if "learner" in state:
                 self.learner = DoubleDQN(self.obs_dim, meta["n_actions"], self.config)
                 self.learner.load_state_dict(state["learner"])
-                self.buffer = ReplayBuffer(self.config.buffer_size, self.obs_dim)
-                self.buffer.load_state_dict(state["buffer"])
+                self._new_buffer().load_state_dict(state["buffer"])
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise CheckpointError(f"{path}: does not fit this run ({type(exc).__name__}: {exc})") from exc
         self._truncate_metrics()
+
+    def _plan_kitchens(self) -> None:
+        """Start each kitchen's progress from its optimal plan length (planned, or read from the run)."""
+        self.kitchens = [KitchenProgress(name, optimal.length) for name, optimal in
+                         zip(self.names, run_plans(self.config.kitchens, self.run_dir), strict=True)]
 
     def _truncate_metrics(self) -> None:
         path = self.run_dir / METRICS
@@ -429,6 +404,11 @@ class Trainer:
             raise CheckpointError(f"{path}: has {max(len(lines) - 1, 0)} rows, but the checkpoint recorded "
                                   f"{self.rows}")
         write_text_atomically(path, "".join(lines[: self.rows + 1]))
+
+
+def score(results: list[Rollout]) -> list[float]:
+    """Rank an evaluation: kitchens solved, then fewer actions, then fewer fails (higher is better)."""
+    return [sum(r.success for r in results), -sum(r.actions for r in results), -sum(r.fails for r in results)]
 
 
 def train(config: TrainConfig, run_dir: str | os.PathLike[str], *, progress: bool = False) -> dict[str, Any]:
@@ -467,11 +447,5 @@ def resume(run_dir: str | os.PathLike[str], *, progress: bool = False) -> dict[s
         CheckpointError: If the run's config or state is missing, corrupt or mismatched.
     """
     trainer = Trainer(read_config(run_dir), run_dir, progress=progress)
-    if not (Path(run_dir) / STATE).is_file() and (Path(run_dir) / METRICS).is_file():
-        # Interrupted before the first checkpoint: nothing to restore, so start the run's work afresh.
-        trainer.kitchens = [KitchenProgress(name, optimal.length) for name, optimal in
-                            zip(trainer.names, run_plans(trainer.config.kitchens, run_dir), strict=True)]
-        trainer._truncate_metrics()
-    else:
-        trainer.load_state()
+    trainer.load_state()
     return trainer.run()

@@ -33,7 +33,7 @@ def test_same_seed_gives_identical_metrics_and_another_seed_does_not(tmp_path):
 
 def test_interrupted_then_resumed_run_equals_an_uninterrupted_one(tmp_path, monkeypatch):
     train(TINY, tmp_path / "whole")
-    real = Trainer._episode
+    real = Trainer.play_episode
     calls = {"n": 0}
 
     def interrupted(self, index, env):
@@ -42,10 +42,10 @@ def test_interrupted_then_resumed_run_equals_an_uninterrupted_one(tmp_path, monk
             raise KeyboardInterrupt
         return real(self, index, env)
 
-    monkeypatch.setattr(Trainer, "_episode", interrupted)
+    monkeypatch.setattr(Trainer, "play_episode", interrupted)
     with pytest.raises(KeyboardInterrupt):
         train(TINY, tmp_path / "cut")
-    monkeypatch.setattr(Trainer, "_episode", real)
+    monkeypatch.setattr(Trainer, "play_episode", real)
     assert len((tmp_path / "cut" / "metrics.csv").read_text().splitlines()) == 1 + 3
     resume(tmp_path / "cut")
     assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "whole" / "metrics.csv").read_text()
@@ -124,7 +124,7 @@ def test_crafted_checkpoint_metadata_raises_checkpoint_error(tmp_path, doc, matc
 
 
 def test_n_step_transitions_sum_discounted_rewards_and_keep_their_horizon(tmp_path):
-    from agent.train import KitchenProgress
+    from agent.stopping import KitchenProgress
     from kitchen_sim.env.kitchen_env import KitchenEnv
 
     # No learning (so both runs take the same actions): the buffer never reaches learning_starts.
@@ -136,8 +136,8 @@ def test_n_step_transitions_sum_discounted_rewards_and_keep_their_horizon(tmp_pa
         trainer = Trainer(cfg, tmp_path / name)
         env = KitchenEnv("grab-apple", obs_mode=cfg.obs_mode, reward=cfg.reward, gamma=cfg.gamma)
         trainer.kitchens = [KitchenProgress("grab-apple", optimal_actions=3)]
-        trainer._fresh_phase(int(env.action_space.n))
-        trainer._episode(0, env)
+        trainer.start_phase(int(env.action_space.n))
+        trainer.play_episode(0, env)
         env.close()
         size = len(trainer.buffer)
         stored[name] = {f: getattr(trainer.buffer, f)[:size].copy() for f in ("rewards", "horizons", "obs")}
@@ -204,7 +204,7 @@ def test_eval_target_keeps_the_averaged_network_when_only_it_solves_the_task(tmp
 
     trainer = Trainer(replace(TINY, eval_target=eval_target), tmp_path / "run")
     trainer.start()
-    trainer._fresh_phase(12)
+    trainer.start_phase(12)
     learner = trainer.learner
     with torch.no_grad():
         for param in learner.target.parameters():
@@ -212,13 +212,12 @@ def test_eval_target_keeps_the_averaged_network_when_only_it_solves_the_task(tmp
     solved, unsolved = Rollout(True, 3, 0, 1.0), Rollout(False, 25, 2, -2.0)
     monkeypatch.setattr(train_module, "greedy_rollout",
                         lambda env, policy, max_steps: solved if policy == learner.greedy_target else unsolved)
-    rows = [{}]
-    trainer._evaluate([0], {0: None}, rows)
+    (rollout,), stop = trainer.evaluate({0: None})
     state, meta = load_checkpoint(tmp_path / "run" / "checkpoints" / "policy-grab-apple.pt", kind="policy")
     kept = learner.target if eval_target else learner.online
     assert meta["network"] == ("target" if eval_target else "online")
     assert all(torch.equal(state["online"][k], v) for k, v in kept.state_dict().items())
-    assert rows[0]["eval_actions"] == (3 if eval_target else 25)
+    assert rollout.actions == (3 if eval_target else 25) and not stop
 
 
 def test_multitask_run_interleaves_kitchens_into_one_policy_and_counts_its_clock_once(tmp_path):
@@ -359,3 +358,103 @@ def test_kitchens_given_as_scene_directories_are_kept_absolute(tmp_path, monkeyp
     shutil.copytree(resolve_scene("coffee-on"), tmp_path / "my-scene")
     monkeypatch.chdir(tmp_path)
     assert parse_kitchens("grab-apple,my-scene") == ("grab-apple", str(tmp_path / "my-scene"))
+
+
+def _tracker(**fields):
+    from agent.stopping import KitchenProgress, StoppingTracker
+
+    config = replace(TINY, **{"until_optimal": True, **fields})
+    return StoppingTracker(config), [KitchenProgress("grab-apple", optimal_actions=3)]
+
+
+SOLVED, LONGER, UNSOLVED = [1, -3, 0], [1, -4, 0], [0, -25, -2]
+
+
+def test_patience_counts_optimal_evaluations_in_a_row_and_dates_the_streak_from_its_start():
+    tracker, kitchens = _tracker(patience=2)
+    (k,) = kitchens
+    k.episodes = 4
+    assert tracker.observe(kitchens, SOLVED, optimal=True).stop is False
+    assert k.episodes_to_optimal == 4 and k.stopped_by == "episodes"
+    k.episodes = 5
+    assert tracker.observe(kitchens, LONGER, optimal=False).stop is False  # the streak breaks
+    assert k.episodes_to_optimal is None
+    for episodes, stop in ((6, False), (7, True)):
+        k.episodes = episodes
+        assert tracker.observe(kitchens, SOLVED, optimal=True).stop is stop
+    assert k.stopped_by == "optimal" and k.episodes_to_optimal == 6
+    tracker, kitchens = _tracker(patience=1, until_optimal=False)
+    assert tracker.observe(kitchens, SOLVED, optimal=True).stop is False  # no early stop without until_optimal
+    assert kitchens[0].stopped_by == "episodes"
+
+
+def test_the_plateau_stop_needs_every_kitchen_solved_and_no_strict_improvement_for_its_window():
+    tracker, kitchens = _tracker(plateau=2, patience=100)
+    verdicts = [tracker.observe(kitchens, s, optimal=False) for s in (UNSOLVED, UNSOLVED, UNSOLVED)]
+    assert not any(v.stop for v in verdicts)  # never solved: no plateau however long
+    verdicts = [tracker.observe(kitchens, s, optimal=False) for s in (LONGER, LONGER, SOLVED, LONGER, SOLVED)]
+    assert [v.stop for v in verdicts] == [False, False, False, False, True]
+    assert kitchens[0].stopped_by == "plateau"
+    # Ties and better scores replace the kept policy's; a worse one does not.
+    assert [v.keep for v in verdicts] == [True, True, True, False, True]
+
+
+def test_a_plateau_lowers_the_learning_rate_while_drops_remain_then_stops():
+    tracker, kitchens = _tracker(plateau=1, patience=100, plateau_lr_drops=2)
+    verdicts = [tracker.observe(kitchens, SOLVED, optimal=False) for _ in range(4)]
+    assert [(v.drop_lr, v.stop) for v in verdicts] == [(False, False), (True, False), (True, False), (False, True)]
+    assert kitchens[0].lr_drops == 2 and kitchens[0].stopped_by == "plateau"
+
+
+def test_a_plateau_above_the_optimum_restarts_while_restarts_remain_keeping_the_policy_to_beat():
+    tracker, kitchens = _tracker(plateau=1, patience=100, restarts=1)
+    for _ in range(2):
+        verdict = tracker.observe(kitchens, LONGER, optimal=False)
+    assert verdict.stop and tracker.should_restart(kitchens, verdict.stop, played=2)
+    tracker.restart(kitchens)
+    assert tracker.attempt == kitchens[0].restarts == 1
+    assert (tracker.best, tracker.kept) == (None, LONGER)  # the new attempt's record starts empty
+    assert tracker.observe(kitchens, UNSOLVED, optimal=False).keep is False
+    for _ in range(2):
+        verdict = tracker.observe(kitchens, LONGER, optimal=False)
+    assert verdict.stop and not tracker.should_restart(kitchens, verdict.stop, played=3)  # none left
+    tracker.start_phase()
+    assert tracker.kept is None and tracker.attempt == 1  # numbered afresh only once the phase ends
+    tracker.end_phase()
+    assert tracker.attempt == 0
+
+
+def test_an_optimal_stop_never_restarts_and_neither_does_a_run_without_until_optimal():
+    tracker, kitchens = _tracker(patience=1, restarts=2)
+    verdict = tracker.observe(kitchens, SOLVED, optimal=True)
+    assert verdict.stop and not tracker.should_restart(kitchens, verdict.stop, played=1)
+    tracker, kitchens = _tracker(plateau=1, restarts=2, until_optimal=False, restart_unsolved=0.5)
+    tracker.observe(kitchens, UNSOLVED, optimal=False)
+    assert not tracker.should_restart(kitchens, False, played=TINY.episodes)
+
+
+def test_restart_unsolved_fires_after_its_share_of_the_budget_only_if_never_solved():
+    tracker, kitchens = _tracker(restarts=1, restart_unsolved=0.4, episodes=10)
+    tracker.observe(kitchens, UNSOLVED, optimal=False)
+    assert [tracker.should_restart(kitchens, False, played=p) for p in (3, 4)] == [False, True]
+    tracker.observe(kitchens, LONGER, optimal=False)
+    tracker.observe(kitchens, UNSOLVED, optimal=False)  # solved once: the rule no longer applies
+    assert not tracker.should_restart(kitchens, False, played=9)
+    tracker, kitchens = _tracker(restarts=1, restart_unsolved=0.0, episodes=10)
+    tracker.observe(kitchens, UNSOLVED, optimal=False)
+    assert not tracker.should_restart(kitchens, False, played=9)
+
+
+def test_the_tracker_state_round_trips_and_an_older_state_keeps_its_best_policy_as_kept():
+    tracker, kitchens = _tracker(plateau=5, restarts=1)
+    for s in (LONGER, SOLVED, SOLVED):
+        tracker.observe(kitchens, s, optimal=s == SOLVED)
+    tracker.restart(kitchens)
+    tracker.observe(kitchens, LONGER, optimal=False)
+    state = json.loads(json.dumps(tracker.state_dict()))
+    other, _ = _tracker()
+    other.load_state_dict(state)
+    assert other.state_dict() == tracker.state_dict() == state
+    older, _ = _tracker()
+    older.load_state_dict({"streak": 0, "streak_start": 0, "best": SOLVED})
+    assert (older.kept, older.since_best, older.lr_drops, older.attempt) == (SOLVED, 0, 0, 0)
