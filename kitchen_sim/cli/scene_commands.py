@@ -1,4 +1,4 @@
-"""Scene commands: ``scene new``, ``scene validate``, ``scene build`` and ``scene show``."""
+"""Scene commands: ``scene new``, ``scene validate``, ``scene build``, ``scene show`` and ``scene generate``."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import argparse
 import hashlib
 import sys
 import tempfile
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 from kitchen_sim.authoring.builder import template
@@ -14,8 +14,11 @@ from kitchen_sim.authoring.compiler import compile_files, write_atomically
 from kitchen_sim.authoring.spec import load_spec
 from kitchen_sim.authoring.static_checks import counted
 from kitchen_sim.checks.validate import validate_file
-from kitchen_sim.cli import UsageError, emit, show_help
+from kitchen_sim.cli import UsageError, emit, seed, show_help
 from kitchen_sim.core.files import check_writable, write_text_atomically
+from kitchen_sim.generate.families import FAMILIES
+from kitchen_sim.generate.generator import Options, generate, kitchen_name
+from kitchen_sim.generate.layout import SHAPES
 from kitchen_sim.media.maps import draw_map
 from kitchen_sim.planner.search import DEFAULT_MAX_STATES, PlanningError, plan
 from kitchen_sim.sim.world import KitchenWorld
@@ -27,7 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     Args:
         sub: The subparsers to add to.
     """
-    scene = sub.add_parser("scene", help="author kitchens: new, validate, build, show a scene spec")
+    scene = sub.add_parser("scene", help="author kitchens: new, validate, build, show, generate scene specs")
     verbs = scene.add_subparsers(dest="scene_command", metavar="VERB", parser_class=type(scene))
     scene.set_defaults(func=lambda args: show_help(scene))
 
@@ -61,6 +64,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--max-states", type=int, help="the planner's state budget (default: the planner's)")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.set_defaults(func=show_command)
+
+    p = verbs.add_parser("generate", help="write N procedurally generated kitchens, each validated and planned",
+                         description="Kitchen k of a seed depends only on the seed, k and the options; different "
+                                     "seeds never share a kitchen, so split train and test kitchens by seed.")
+    p.add_argument("--seed", type=seed, required=True, help="the seed (a non-negative integer)")
+    p.add_argument("--count", type=int, required=True, help="how many kitchens (kitchens 0 to N-1 of the seed)")
+    p.add_argument("--out", required=True, help="the directory to write <name>.toml files into")
+    p.add_argument("--shapes", type=_choices(SHAPES, "room shape"), default=SHAPES,
+                   help=f"comma-separated room shapes to draw from (default: {','.join(SHAPES)})")
+    p.add_argument("--tasks", type=_choices(tuple(FAMILIES), "task family"), default=tuple(FAMILIES),
+                   help=f"comma-separated task families, taken in turn (default: {','.join(FAMILIES)})")
+    p.add_argument("--optimal", type=_optimal_range, metavar="MIN-MAX",
+                   help="keep the planner's optimum, in actions, within MIN-MAX (default: each family's band)")
+    p.add_argument("--overwrite", action="store_true", help="replace spec files that already exist")
+    p.add_argument("--json", action="store_true", help="print one JSON document")
+    p.set_defaults(func=generate_command)
 
 
 def new_command(args: argparse.Namespace) -> int:
@@ -156,6 +175,62 @@ def show_command(args: argparse.Namespace) -> int:
            "optimal_actions": optimal.length if optimal else None}
     emit(args, doc, f"wrote {args.out}: {cells} reachable cells"
          + (f", optimal plan {optimal.length} actions" if optimal else note))
+    return 0
+
+
+def _choices(allowed: tuple[str, ...], noun: str) -> Callable[[str], tuple[str, ...]]:
+    """An argparse type for a comma-separated list of names from ``allowed``."""
+
+    def parse(text: str) -> tuple[str, ...]:
+        names = tuple(name.strip() for name in text.split(",") if name.strip())
+        unknown = [name for name in names if name not in allowed]
+        if unknown or not names:
+            raise argparse.ArgumentTypeError(f"unknown {noun} {unknown[0]!r} (expected some of: "
+                                             f"{', '.join(allowed)})" if unknown else f"expected some of: "
+                                             f"{', '.join(allowed)}")
+        return tuple(dict.fromkeys(names))
+
+    return parse
+
+
+def _optimal_range(text: str) -> tuple[int, int]:
+    """Parse ``--optimal MIN-MAX``: two positive action counts, the first no larger."""
+    lo, sep, hi = text.partition("-")
+    try:
+        bounds = (int(lo), int(hi))
+    except ValueError:
+        bounds = None
+    if not sep or bounds is None or not 1 <= bounds[0] <= bounds[1]:
+        raise argparse.ArgumentTypeError(f"expected MIN-MAX, two action counts with 1 <= MIN <= MAX, got {text!r}")
+    return bounds
+
+
+def generate_command(args: argparse.Namespace) -> int:
+    """Generate kitchens; every argument is checked before the first is generated, so bad input writes nothing."""
+    if args.count <= 0:
+        raise UsageError(f"--count must be positive, got {args.count}")
+    options = Options(shapes=args.shapes, families=args.tasks, optimal=args.optimal)
+    try:
+        options.check()
+    except ValueError as exc:
+        # Shapes and families were checked as they were parsed, so what is left is the range.
+        raise UsageError(f"--optimal: {exc}") from None
+    out = Path(args.out)
+    check_writable(out, overwrite=True, directory=True)
+    paths = [out / f"{kitchen_name(args.seed, k)}.toml" for k in range(args.count)]
+    taken = [p for p in paths if p.exists()]
+    if taken and not args.overwrite:
+        more = f" and {len(taken) - 1} more" if len(taken) > 1 else ""
+        raise UsageError(f"--out {out}: {taken[0].name}{more} exist (pass --overwrite to replace them)")
+    kitchens = []
+    for kitchen, path in zip(generate(args.seed, args.count, options), paths, strict=True):
+        write_text_atomically(path, kitchen.text)
+        kitchens.append({**kitchen.to_json(), "spec": str(path)})
+        print(f"{path}: {kitchen.family}, {kitchen.optimal_actions} actions, {kitchen.reachable_cells} reachable "
+              "cells", file=sys.stderr)
+    doc = {"seed": args.seed, "count": args.count, "out": str(out), "kitchens": kitchens}
+    emit(args, doc, f"wrote {counted(len(kitchens), 'kitchen')} to {out}\nnext: kitchen-sim scene show "
+                    f"{paths[0]} --out {paths[0].stem}.png")
     return 0
 
 
