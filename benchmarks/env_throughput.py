@@ -1,6 +1,9 @@
 """Env throughput: random policy on the five bundled kitchens, uncached vs cached, in one process.
 
-Run: python benchmarks/env_throughput.py [--steps N] [--json]
+Run: python benchmarks/env_throughput.py [--steps N] [--json] [--without CACHE]... [KITCHEN]...
+
+``--without`` switches caches off by name (`kitchen_sim.sim.cached_world`, `kitchen_sim.env.kitchen_env.CACHE_LIMITS`),
+to measure each one's share of the cached figures.
 """
 
 from __future__ import annotations
@@ -9,6 +12,7 @@ import argparse
 import json
 
 from kitchen_sim.cli.bench import run_env_bench
+from kitchen_sim.scenes import KITCHEN_NAMES
 from kitchen_sim.sim.world import QUERY_KINDS
 
 
@@ -17,8 +21,10 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=30_000)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--json", action="store_true")
+    parser.add_argument("--without", action="append", default=[], metavar="CACHE", help="a cache to switch off")
+    parser.add_argument("kitchens", nargs="*", default=list(KITCHEN_NAMES))
     args = parser.parse_args()
-    doc = run_env_bench(steps=args.steps, seed=args.seed)
+    doc = run_env_bench(steps=args.steps, seed=args.seed, kitchens=tuple(args.kitchens), without=tuple(args.without))
     if args.json:
         print(json.dumps(doc, indent=2))
         return

@@ -1,13 +1,14 @@
 """Cost of the PyBullet queries behind one env step: a collision query, a visibility query, a drop.
 
-Collision and visibility are timed uncached (PyBullet answers) against the cached look-up, side by
-side, on every bundled kitchen, over all of its reachable poses. ``moved us`` times visibility again
-from every pose once one object has been lifted by a millimetre: a new world, in which each pose's
-percept is rebuilt from per-object sightings and only the rays near that object are cast again.
-A drop (release, free-space check and settling) is timed uncached over the poses where it
-succeeds, from up to 200 poses: ``drop us`` for those that settled in the client without the doors
-(`kitchen_sim.sim.settling`), ``door-free`` their share, and ``beside us`` for the rest, which settle in
-a client with the doors that is reset and reloaded first. Untimed drops make both clients first.
+Collision and visibility are timed uncached (`KitchenWorld`: PyBullet answers) against the cached
+look-up (`CachedWorld`, warmed), side by side, on every bundled kitchen, over all of its reachable
+poses. ``moved us`` times visibility again from every pose once one object has been lifted by a
+millimetre: a new world, in which each pose's percept is rebuilt from per-object sightings and only
+the rays near that object are cast again. A drop (release, free-space check and settling) is timed
+uncached over the poses where it succeeds, from up to 200 poses: ``drop us`` for those that settled
+in the client without the doors (`kitchen_sim.sim.settling`), ``door-free`` their share, and
+``beside us`` for the rest, which settle in a client with the doors that is reset and reloaded
+first. Untimed drops make both clients first.
 
 Run: python benchmarks/world_queries.py
 """
@@ -18,6 +19,7 @@ import time
 
 from kitchen_sim.core.mdp import Pose
 from kitchen_sim.scenes import KITCHEN_NAMES
+from kitchen_sim.sim.cached_world import CachedWorld
 from kitchen_sim.sim.world import KitchenWorld
 
 
@@ -58,7 +60,7 @@ def _drop_us(world: KitchenWorld, poses: list[Pose]) -> tuple[float, float, floa
     return away / max(n_away, 1) * 1e6, beside / max(n_beside, 1) * 1e6, n_away / max(n_away + n_beside, 1)
 
 
-def _moved_us(world: KitchenWorld, poses: list[Pose]) -> float:
+def _moved_us(world: CachedWorld, poses: list[Pose]) -> float:
     """Mean microseconds of a cached percept from each pose after the first movable object is lifted 1 mm."""
     state = world.get_state()
     state["bodies"][world._movable[0]]["position"][2] += 0.001
@@ -70,21 +72,20 @@ def main() -> None:
     print(f"{'kitchen':<14}{'poses':>7}{'collide us':>12}{'cached us':>11}{'visible us':>12}{'cached us':>11}"
           f"{'moved us':>10}{'rays/pose':>11}{'drop us':>10}{'door-free':>11}{'beside us':>11}")
     for name in KITCHEN_NAMES:
-        world = KitchenWorld(name, cache=False)
+        world, caching = KitchenWorld(name), CachedWorld(name)
         cells = sorted(world.reachable_cells())
         poses = [Pose(i, j, h) for i, j in cells for h in range(4)]
         collide = _time(world.collides, cells)
         visible = _time(world.percept, poses)
-        world.cache = True
         for pose in poses:
-            world.percept(pose)
+            caching.percept(pose)
         for cell in cells:
-            world.collides(cell)
-        collide_hit = _time(world.collides, cells)
-        visible_hit = _time(world.percept, poses)
-        moved = _moved_us(world, poses)
+            caching.collides(cell)
+        collide_hit = _time(caching.collides, cells)
+        visible_hit = _time(caching.percept, poses)
+        moved = _moved_us(caching, poses)
+        caching.close()
         rays = sum(len(o.samples) for o in world.objects.values())
-        world.cache = False
         drop, beside, door_free = _drop_us(world, poses)
         print(f"{name:<14}{len(poses):>7}{collide:>12.1f}{collide_hit:>11.2f}{visible:>12.1f}{visible_hit:>11.2f}"
               f"{moved:>10.1f}{rays:>11}{drop:>10.0f}{door_free:>11.0%}{beside:>11.0f}")

@@ -402,10 +402,15 @@ def test_vector_envs_run_the_kitchens(vector):
     venv.close()
 
 
-@pytest.mark.parametrize("name", KITCHEN_NAMES)
+@pytest.mark.parametrize("name", [*KITCHEN_NAMES, "grab-apple, caches of 50 entries"])
 def test_cached_env_matches_physics_on_every_step_of_a_long_random_run(name):
     """Every caching layer (transitions, percepts, geometry, restores) against PyBullet asked afresh."""
+    name, _, small = name.partition(", ")
     cached, fresh = KitchenEnv(name), KitchenEnv(name, cache=False)
+    if small:
+        # Full caches evict all the time: answers recomputed after an eviction must be the same too.
+        for table in cached.world.caches:
+            cached.world.caches[table].resize(50)
     rng = np.random.default_rng(42)
     for env in (cached, fresh):
         env.reset(seed=0)
@@ -418,6 +423,10 @@ def test_cached_env_matches_physics_on_every_step_of_a_long_random_run(name):
         if one[2] or steps % 100 == 0:
             cached.reset()
             fresh.reset()
+    if small:
+        stats = cached.world.cache_stats()
+        assert all(s.size <= 50 for s in stats.values())
+        assert stats["transitions"].evictions > 0 and stats["percepts"].evictions > 0
     cached.close()
     fresh.close()
 

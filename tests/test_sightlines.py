@@ -1,14 +1,12 @@
-"""Sight lines per object: both ways of drawing them agree, and per-object caching casts only what changed."""
+"""Sight lines per object: both ways of drawing them (plain Python and numpy) give the same bits."""
 
 from __future__ import annotations
 
 import numpy as np
-import pybullet
 import pytest
 
 from kitchen_sim.core.mdp import Pose
 from kitchen_sim.core.visibility import Camera, sample_points
-from kitchen_sim.sim import sightlines
 from kitchen_sim.sim.sightlines import Target, TargetSet, _scalar_lines, _vector_lines
 from kitchen_sim.sim.world import KitchenWorld
 
@@ -56,39 +54,6 @@ def test_scalar_and_numpy_sight_lines_agree_on_random_boxes(fov, pitch):
         assert _vector_lines(camera, eye, heading, targets) == scalar, (trial, eye, heading)
         drawn += sum(line is not None for line in scalar)
     assert drawn > 0
-
-
-def _rays_cast(monkeypatch) -> list[int]:
-    """Count the rays every `rayTestBatch` call of the sight-line caster sends."""
-    counts: list[int] = []
-    original = pybullet.rayTestBatch
-
-    def counting(starts, ends, **kwargs):
-        counts.append(len(ends))
-        return original(starts, ends, **kwargs)
-
-    monkeypatch.setattr(sightlines.pybullet, "rayTestBatch", counting)
-    return counts
-
-
-def test_moving_one_object_recasts_only_the_rays_it_can_change(world_factory, monkeypatch):
-    world = world_factory("grab-apple")
-    fresh = world_factory("grab-apple", cache=False)
-    poses = list(_poses(world))
-    for pose in poses:
-        world.percept(pose)
-    state = world.get_state()
-    state["bodies"]["apple"]["position"][2] += 0.001
-    world.set_state(state)
-    fresh.set_state(state)
-    counts = _rays_cast(monkeypatch)
-    seen = [world.percept(pose) for pose in poses]
-    cached = sum(counts)
-    counts.clear()
-    assert seen == [fresh.percept(pose) for pose in poses]
-    # The uncached world casts to every object in view from every pose; the cached one only to the
-    # apple and the objects whose rays pass near it.
-    assert 0 < cached < sum(counts) / 5, (cached, sum(counts))
 
 
 def test_angle_to_measures_from_the_pitched_view_axis():

@@ -13,7 +13,7 @@ from kitchen_sim.env.kitchen_env import KitchenEnv
 from kitchen_sim.sim.bullet import pybullet
 from kitchen_sim.sim.settling import PARK
 from kitchen_sim.sim.world import DROP_AHEAD
-from tests.test_world import _holding
+from tests.test_world import _holding, cached
 
 
 def _copy(state: dict) -> dict:
@@ -94,9 +94,9 @@ def test_an_open_door_is_a_door_at_an_angle(world_factory):
     assert world.objects["fridge"].states["isOpen"] and world.get_state() == state
 
 
-def test_invalidate_caches_reads_the_flags_back_with_the_bodies(world_factory):
-    world = world_factory("fridge-apple")
-    fresh = world_factory("fridge-apple", cache=False)
+def test_invalidate_caches_reads_the_flags_back_with_the_bodies(request, world_factory):
+    world = cached(request, "fridge-apple")
+    fresh = world_factory("fridge-apple")
     fridge = world.objects["fridge"]
     pybullet.resetJointState(fridge.uid, fridge.door_joint, 1.2, physicsClientId=world.client)
     state = _copy(world.get_state())
@@ -176,9 +176,11 @@ def test_furniture_moved_through_pybullet_voids_the_cached_transitions():
     fresh.close()
 
 
-def test_drops_after_invalidate_caches_land_on_furniture_moved_through_pybullet(world_factory):
-    # The settling clients load the scene's files, which still have the table where it was.
-    world = world_factory("grab-apple")
+@pytest.mark.parametrize("caching", [False, True])
+def test_drops_after_invalidate_caches_land_on_furniture_moved_through_pybullet(request, world_factory, caching):
+    # The settling clients load the scene's files, which still have the table where it was; and a
+    # caching world must not answer from before the move.
+    world = cached(request, "grab-apple") if caching else world_factory("grab-apple")
     table = world.uid_of("table")
     top = pybullet.getAABB(table, -1, physicsClientId=world.client)[1][2]
     (_, _, z), quat = pybullet.getBasePositionAndOrientation(table, physicsClientId=world.client)

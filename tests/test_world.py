@@ -15,9 +15,18 @@ from kitchen_sim.core.mdp import Pose
 from kitchen_sim.env.kitchen_env import KitchenEnv
 from kitchen_sim.scenes import KITCHEN_NAMES, resolve_scene
 from kitchen_sim.sim.bullet import pybullet
+from kitchen_sim.sim.cache import BoundedCache
+from kitchen_sim.sim.cached_world import CachedWorld
 from kitchen_sim.sim.world import PARK, RAY_MASK, KitchenWorld
 
 DATA = Path(__file__).parent / "data"
+
+
+def cached(request, name: str, **kwargs) -> CachedWorld:
+    """A caching world, closed after the test."""
+    world = CachedWorld(name, **kwargs)
+    request.addfinalizer(world.close)
+    return world
 
 
 def _beside_the_doors_everywhere(monkeypatch, world: KitchenWorld) -> None:
@@ -60,13 +69,12 @@ def test_wall_blocks_move(world_factory):
     assert not outcome.ok and outcome.reason == "collision"
     assert world.pose == Pose(1, 10, 2)
     # The wall is what blocks: with the room body moved away, the same cell is free.
-    world.cache = False
     pybullet.resetBasePositionAndOrientation(world.room, (50, 50, 0), (0, 0, 0, 1), physicsClientId=world.client)
     assert not world.collides((0, 10))
 
 
 def test_cabinet_hides_object_behind_it(world_factory):
-    world = world_factory("lights-off", cache=False)
+    world = world_factory("lights-off")
     pose = Pose(21, 24, 2)  # facing west along the north wall, cabinet-1 between the robot and the sink
     sink = world.objects["sink"]
     in_view, dist = world.camera.in_view(world.eye(pose), pose.heading, sink.samples)
@@ -253,7 +261,7 @@ def test_a_drop_lands_alike_whatever_the_world_went_through(world_factory):
     # Bullet's solver used to stop on the residual of every constraint in the world, so where a
     # dropped object landed depended, rarely and in the last digits, on the drops before it; with
     # that, a restored snapshot did not always carry on as the original world did.
-    worn = world_factory("grab-apple", cache=False)
+    worn = world_factory("grab-apple")
     poses = list(_poses(worn))
     movable = sorted(k for k, o in worn.objects.items() if o.pickupable)
     rng = np.random.default_rng(0)
@@ -267,7 +275,7 @@ def test_a_drop_lands_alike_whatever_the_world_went_through(world_factory):
         else:
             worn.set_state(before)
     state = worn.get_state()
-    fresh = world_factory("grab-apple", cache=False)
+    fresh = world_factory("grab-apple")
     fresh.set_state(state)
     assert dropped > 200
     landed = {"worn": [], "fresh": []}
@@ -288,7 +296,7 @@ def test_a_drop_onto_a_carcass_lands_alike_after_other_drops_beside_the_doors(wo
     oid = case["object"]
     landed = []
     for history in ((), ("first",)):
-        world = world_factory("open-fridge", cache=False)
+        world = world_factory("open-fridge")
         _beside_the_doors_everywhere(monkeypatch, world)
         for step in (*history, "second"):
             world.set_state(_holding(case[step]["state"], oid, Pose(*case[step]["pose"])))
@@ -302,7 +310,7 @@ def test_a_drop_onto_a_carcass_lands_alike_after_other_drops_beside_the_doors(wo
 def test_drops_beside_open_doors_land_as_in_a_fresh_world(world_factory):
     # In front of open-fridge's fridge with every door open, each object lands on the floor where the
     # shut door would have been; a client that kept its doors shut would push it aside.
-    world = world_factory("open-fridge", cache=False)
+    world = world_factory("open-fridge")
     state = world.get_state()
     for door in world._openable:
         state["joints"][door] = OPEN_ANGLE
@@ -312,7 +320,7 @@ def test_drops_beside_open_doors_land_as_in_a_fresh_world(world_factory):
         world.set_state(_holding(state, oid, pose))
         assert world.drop().ok
         # A fresh world's first drop, settled in its own client: no history, doors as the snapshot has them.
-        fresh = world_factory("open-fridge", cache=False)
+        fresh = world_factory("open-fridge")
         fresh._settlers = {True: None, False: None}
         fresh.set_state(_holding(state, oid, pose))
         assert fresh.drop().ok
@@ -323,8 +331,8 @@ def test_drops_beside_open_doors_land_as_in_a_fresh_world(world_factory):
 @pytest.mark.slow
 def test_drops_away_from_the_doors_land_as_they_would_beside_the_doors(world_factory, monkeypatch):
     # Such drops settle in a second client without the openable bodies; it must change no bit.
-    split = world_factory("fridge-apple", cache=False)
-    whole = world_factory("fridge-apple", cache=False)
+    split = world_factory("fridge-apple")
+    whole = world_factory("fridge-apple")
     _beside_the_doors_everywhere(monkeypatch, whole)
     state = split.get_state()
     movable = sorted(k for k, o in split.objects.items() if o.pickupable)
@@ -424,8 +432,8 @@ def test_a_damaged_manifest_names_the_file_and_field(tmp_path, capsys, field, va
 def test_drops_still_settle_when_the_scene_files_are_gone(tmp_path):
     scene = tmp_path / "scene"
     shutil.copytree(resolve_scene("grab-apple"), scene)
-    gone = KitchenWorld(str(scene), cache=False)
-    here = KitchenWorld("grab-apple", cache=False)
+    gone = KitchenWorld(str(scene))
+    here = KitchenWorld("grab-apple")
     shutil.rmtree(scene)
     state = gone.get_state()
     for pose in _poses(here):  # the first pose whose drop settles away from the doors
@@ -444,7 +452,7 @@ def test_drops_beside_the_doors_still_settle_when_the_scene_files_go_later(tmp_p
     # The client for drops beside the doors reloads the scene before every drop but its first.
     scene = tmp_path / "scene"
     shutil.copytree(resolve_scene("open-fridge"), scene)
-    world = KitchenWorld(str(scene), cache=False)
+    world = KitchenWorld(str(scene))
     _beside_the_doors_everywhere(monkeypatch, world)
     state = world.get_state()
     poses = iter(_poses(world))
@@ -463,7 +471,7 @@ def test_drops_beside_the_doors_still_settle_when_the_scene_files_go_later(tmp_p
     assert world._settlers[True] is None and settler.client < 0, "closed, and the world's own client settled"
     world.close()
     # That client had settled nothing before, so the drop lands as in a fresh world.
-    fresh = KitchenWorld("open-fridge", cache=False)
+    fresh = KitchenWorld("open-fridge")
     fresh.set_state(_holding(state, "apple", pose))
     assert fresh.drop().ok and fresh.get_state()["bodies"]["apple"] == landed[1]
     fresh.close()
@@ -527,9 +535,9 @@ def test_kitchens_are_furnished_and_use_the_seed_types_as_distractors():
     assert seen == set(OBJECT_TYPES)
 
 
-def test_invalidate_caches_reads_back_bodies_moved_through_pybullet(world_factory):
-    world = world_factory("grab-apple")
-    fresh = world_factory("grab-apple", cache=False)
+def test_invalidate_caches_reads_back_bodies_moved_through_pybullet(request, world_factory):
+    world = cached(request, "grab-apple")
+    fresh = world_factory("grab-apple")
     start = world.get_state()
     uid = world.objects["apple"].uid
     pybullet.resetBasePositionAndOrientation(uid, (1.0, 1.0, 1.0), (0.0, 0.0, 0.0, 1.0), physicsClientId=world.client)
@@ -544,3 +552,52 @@ def test_invalidate_caches_reads_back_bodies_moved_through_pybullet(world_factor
     assert world.get_state() == start
     position = pybullet.getBasePositionAndOrientation(uid, physicsClientId=world.client)[0]
     assert list(position) == pytest.approx(start["bodies"]["apple"]["position"])
+
+
+# -- the caching layer ------------------------------------------------------------------------
+
+
+def test_a_bounded_cache_evicts_the_least_recently_used_and_counts_look_ups():
+    cache = BoundedCache(2)
+    cache.put("a", 1)
+    cache.put("b", 2)
+    assert cache.get("a") == 1  # "b" is now the least recently used
+    cache.put("c", 3)
+    assert "b" not in cache and cache.get("b", "gone") == "gone"
+    assert cache.get("a") == 1 and cache.get("c") == 3
+    stats = cache.stats()
+    assert (stats.size, stats.limit, stats.hits, stats.misses, stats.evictions) == (2, 2, 3, 1, 1)
+    assert stats.hit_rate == 0.75
+    off = BoundedCache(0)
+    assert off.put("a", 1) == 1 and off.get("a") is None and len(off) == 0
+
+
+def test_a_caching_world_counts_its_hits_and_misses_and_stays_within_its_bounds(request, world_factory):
+    world = cached(request, "grab-apple")
+    fresh = world_factory("grab-apple")
+    poses = list(_poses(world))[:40]
+    first = [world.percept(p) for p in poses]
+    stats = world.cache_stats()["percepts"]
+    assert (stats.hits, stats.misses, stats.size) == (0, len(poses), len(poses))
+    assert [world.percept(p) for p in poses] == first
+    assert world.cache_stats()["percepts"].hits == len(poses)
+    for table in world.caches:
+        world.caches[table].resize(5)
+    assert [world.percept(p) for p in poses[::-1]] == [fresh.percept(p) for p in poses[::-1]]
+    assert all(s.size <= 5 for s in world.cache_stats().values())
+    assert world.cache_stats()["percepts"].evictions > 0
+
+
+def test_invalidate_caches_makes_a_caching_world_ask_pybullet_again(request):
+    world, walled = cached(request, "lights-off"), cached(request, "grab-apple")
+    pose = Pose(21, 24, 2)  # cabinet-1 hides the sink (test_cabinet_hides_object_behind_it)
+    assert "sink" not in [s.object_id for s in world.percept(pose).visible]
+    assert walled.collides((0, 10))  # the west wall (test_wall_blocks_move)
+    pybullet.resetBasePositionAndOrientation(world.objects["cabinet-1"].uid, (50, 50, 0), (0, 0, 0, 1),
+                                             physicsClientId=world.client)
+    pybullet.resetBasePositionAndOrientation(walled.room, (50, 50, 0), (0, 0, 0, 1), physicsClientId=walled.client)
+    world.invalidate_caches()
+    walled.invalidate_caches()
+    assert world.cache_stats()["percepts"].size == walled.cache_stats()["collisions"].size == 0
+    assert "sink" in [s.object_id for s in world.percept(pose).visible]
+    assert not walled.collides((0, 10))

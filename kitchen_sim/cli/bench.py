@@ -44,7 +44,27 @@ def steps_per_second(env: Any, actions: np.ndarray, seed: int, unwrapped: bool) 
     return len(actions) / (time.perf_counter() - start)
 
 
-def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] = KITCHEN_NAMES) -> dict[str, Any]:
+def without_caches(env: Any, names: tuple[str, ...]) -> Any:
+    """Switch some of an env's caches off (limit 0: every look-up misses), to measure what they are worth.
+
+    Args:
+        env: An env, made or unwrapped, with ``cache=True``.
+        names: Names of caches in its world's `kitchen_sim.sim.cache.CacheSet`.
+
+    Returns:
+        The env.
+
+    Raises:
+        KeyError: For a name that is not one of its caches.
+    """
+    caches = env.unwrapped.world.caches
+    for name in names:
+        caches[name].resize(0)
+    return env
+
+
+def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] = KITCHEN_NAMES,
+                  without: tuple[str, ...] = ()) -> dict[str, Any]:
     """Measure env steps/s three ways on each kitchen.
 
     ``uncached`` asks PyBullet on every step. ``cached_make`` and ``cached_unwrapped`` first warm
@@ -60,6 +80,7 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         steps: Timed steps per kitchen and mode.
         seed: Seed of the timed action sequences.
         kitchens: The kitchens to run.
+        without: Caches to switch off in the cached modes (`without_caches`).
 
     Returns:
         ``{"steps_per_kitchen", "seed", "modes": {mode: {"steps_per_s", "per_kitchen"}},
@@ -76,7 +97,7 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         raw = KitchenEnv(name, cache=False)
         modes["uncached"]["per_kitchen"][name] = steps_per_second(raw, actions[: max(1, steps // 5)], seed, True)
         raw.close()
-        made = gymnasium.make(BUNDLED[name].env_id)
+        made = without_caches(gymnasium.make(BUNDLED[name].env_id), without)
         steps_per_second(made, warm, seed + 1000, False)
         known = len(made.unwrapped._steps)
         asked = made.unwrapped.world.queries.copy()
@@ -87,7 +108,7 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         # The same actions again: every transition is now a look-up, the cost of a repeated visit.
         modes["repeated_make"]["per_kitchen"][name] = steps_per_second(made, actions, seed, False)
         made.close()
-        plain = KitchenEnv(name)
+        plain = without_caches(KitchenEnv(name), without)
         steps_per_second(plain, warm, seed + 1000, True)
         modes["cached_unwrapped"]["per_kitchen"][name] = steps_per_second(plain, actions, seed, True)
         plain.close()

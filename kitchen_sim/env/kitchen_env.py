@@ -18,12 +18,15 @@ from kitchen_sim.core.visibility import HEADING_VECTORS, Percept
 from kitchen_sim.core.vocabulary import CAPABILITY_OF
 from kitchen_sim.env.config import RENDER_MODES, EnvConfig
 from kitchen_sim.env.encoding import encode, obs_size
+from kitchen_sim.sim.cached_world import CachedWorld
 from kitchen_sim.sim.camera import camera_frame
 from kitchen_sim.sim.world import KitchenWorld, Outcome
 
 POSITION_BOUND = 100.0
 """Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
 STATE_VERSION = 1
+CACHE_LIMITS = {"transitions": 1_000_000, "observations": 200_000, "views": 200_000, "targets": 200_000}
+"""Each of the env's caches' most entries (see `docs/performance.md`): far above what a long random run fills."""
 
 
 @dataclass(frozen=True)
@@ -67,6 +70,8 @@ _MOVE_SIGN = {int(Actions.MoveAhead): (1, 0), int(Actions.MoveBack): (-1, 0), in
 _DROP = int(Actions.DropHandObject)
 _SIGNATURE, _SUBGOAL = 3, 4
 """Where a state key (`KitchenEnv._state_key`) holds the world signature and the sub-goal."""
+_UNKNOWN = object()
+"""Marks an action whose target is not cached yet (None is a target: nothing fits)."""
 _NAMES = tuple(a.name for a in ACTIONS)
 """Action names by index: an Enum's ``name`` is a Python-level property."""
 _VERB = {Actions.PickupObject: "pick up", Actions.OpenObject: "open", Actions.CloseObject: "close",
@@ -173,8 +178,8 @@ class KitchenEnv(gymnasium.Env):
         self.gamma = config.gamma
         self.obs_mode = config.obs_mode
         size = obs_size(config.obs_mode)
-        self.world = KitchenWorld(config.scene, fov=fov, visibility_distance=visibility_distance,
-                                  reach_distance=reach_distance, cache=cache)
+        self.world = (CachedWorld if cache else KitchenWorld)(
+            config.scene, fov=fov, visibility_distance=visibility_distance, reach_distance=reach_distance)
         self.interaction_target = config.interaction_target
         self.cache = cache
         # Only the deterministic target rule has transitions that can be replayed from a table.
@@ -198,13 +203,17 @@ class KitchenEnv(gymnasium.Env):
         high[252:255] = (POSITION_BOUND, POSITION_BOUND, 3.0)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._subgoal = 0
-        self._subgoal_signatures: dict[int, int] = {}
-        self._epoch = self.world.epoch
-        self._steps: dict[tuple[Any, ...], _Step] = {}
-        self._obs: dict[tuple[Any, ...], np.ndarray] = {}
-        self._views: dict[tuple[int, int], _View] = {}
+        # In the world's caches, so that `KitchenWorld.invalidate_caches` clears them with its own.
+        caches = self.world.caches
+        self._subgoal_signatures = caches.new("subgoal_starts", len(self._task))
+        # Transitions, by state key and action: a repeated visit replays one (`_replay`).
+        self._steps = caches.new("transitions", CACHE_LIMITS["transitions"]) if self._replayable else None
+        # Under a percept's token (`CachedWorld`): the observation, what the percept means for a
+        # sub-goal, and an action's target.
+        self._obs = caches.new("observations", CACHE_LIMITS["observations"]) if cache else None
+        self._views = caches.new("views", CACHE_LIMITS["views"]) if cache else None
+        self._targets = caches.new("targets", CACHE_LIMITS["targets"]) if cache else None
         self._last_view: tuple[Percept | None, int, _View | None] = (None, -1, None)
-        self._targets: dict[tuple[int, int], str | None] = {}
         self._sync()
 
     @classmethod
@@ -221,18 +230,9 @@ class KitchenEnv(gymnasium.Env):
 
     # -- state ---------------------------------------------------------------------------------
 
-    def _forget_an_old_epoch(self) -> None:
-        """Forget every cached transition if the world was invalidated since (`KitchenWorld.invalidate_caches`)."""
-        if self.world.epoch != self._epoch:
-            self._epoch = self.world.epoch
-            for table in (self._steps, self._obs, self._views, self._targets, self._subgoal_signatures):
-                table.clear()
-            self._last_view = (None, -1, None)
-
     def _sync(self) -> None:
-        """Take the world's state as the env's, after `_forget_an_old_epoch`."""
+        """Take the world's state as the env's."""
         world = self.world
-        self._forget_an_old_epoch()
         self._key = self._state_key()
         # The pose object itself: `step` notices a world moved by anything but this env by identity.
         self._at = world.pose
@@ -339,7 +339,6 @@ class KitchenEnv(gymnasium.Env):
         subgoal = (options or {}).get("subgoal", 0)
         if not isinstance(subgoal, int) or isinstance(subgoal, bool) or not 0 <= subgoal < len(self.task):
             raise ValueError(f"subgoal option {subgoal!r} does not fit a task of {len(self.task)} sub-goals")
-        self._forget_an_old_epoch()  # before sub-goal starts are looked up
         self.world.reset()
         if subgoal:
             self.world.restore(self._subgoal_signature(subgoal), self.world.start_pose)
@@ -359,8 +358,9 @@ class KitchenEnv(gymnasium.Env):
         Each is done by its own action, from the first pose (in sorted cell and heading order) where it
         succeeds on an object of its type.
         """
-        if k in self._subgoal_signatures:
-            return self._subgoal_signatures[k]
+        known = self._subgoal_signatures.get(k)
+        if known is not None:
+            return known
         signature = self._subgoal_signature(k - 1) if k > 1 else self.world.signature
         world = self.world
         world.restore(signature, world.start_pose)
@@ -383,8 +383,7 @@ class KitchenEnv(gymnasium.Env):
                 break
         if not done:
             raise ValueError(f"{world.name}: sub-goal {k - 1} ({goal}) cannot be done from any reachable pose")
-        self._subgoal_signatures[k] = world.signature
-        return world.signature
+        return self._subgoal_signatures.put(k, world.signature)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Take one action.
@@ -410,19 +409,10 @@ class KitchenEnv(gymnasium.Env):
             self._sync()
         # Keys hold the plain int: hashing an Enum member runs Python code, an int does not.
         key = (self._key, index)
-        if self._replayable:
+        if self._steps is not None:
             hit = self._steps.get(key)
             if hit is not None:
-                # A repeated visit, inlined: it is most steps once the table is warm.
-                after, pose, obs, reward, terminated, info = hit
-                if after[_SIGNATURE] == world.signature:
-                    world.pose = pose
-                else:
-                    world.restore(after[_SIGNATURE], pose)
-                self._subgoal = after[_SUBGOAL]
-                self._key = after
-                self._at = pose
-                return obs.copy(), reward, terminated, False, dict(info)
+                return self._replay(hit)
         a = ACTIONS[index]
         before = self._shaping(self.world.percept()) if self.reward_mode == "potential" else 0.0
         outcome = self._act(index)
@@ -439,9 +429,22 @@ class KitchenEnv(gymnasium.Env):
         obs = self._observe(percept)
         self._key = self._state_key()
         self._at = world.pose
-        if self._replayable:
-            self._steps[key] = (self._key, self.world.pose, obs, reward, done, info)
+        if self._steps is not None:
+            self._steps.put(key, (self._key, self.world.pose, obs, reward, done, info))
         return obs.copy(), reward, done, False, dict(info)
+
+    def _replay(self, transition: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Take a cached transition: the world goes where it led, and `step` returns what it returned."""
+        after, pose, obs, reward, terminated, info = transition
+        world = self.world
+        if after[_SIGNATURE] == world.signature:
+            world.pose = pose
+        else:
+            world.restore(after[_SIGNATURE], pose)
+        self._subgoal = after[_SUBGOAL]
+        self._key = after
+        self._at = pose
+        return obs.copy(), reward, terminated, False, dict(info)
 
     def _fits_goal(self, target: str | None, goal: SubGoal) -> bool:
         return target is not None and self.world.objects[target].type == goal.object_type
@@ -473,9 +476,10 @@ class KitchenEnv(gymnasium.Env):
         if self.interaction_target == "goal" or percept.token < 0:
             return self._choose_target(a, percept)
         key = (percept.token, int(a))
-        if key not in self._targets:
-            self._targets[key] = self._choose_target(a, percept)
-        return self._targets[key]
+        target = self._targets.get(key, _UNKNOWN)
+        if target is _UNKNOWN:
+            target = self._targets.put(key, self._choose_target(a, percept))
+        return target
 
     def _choose_target(self, a: Actions, percept: Percept) -> str | None:
         world = self.world
@@ -528,7 +532,7 @@ class KitchenEnv(gymnasium.Env):
         view = _View(shaping, bool(distances), reachable, tuple(s.object_id for s in percept.visible),
                      percept.reachable)
         if percept.token >= 0:
-            self._views[key] = view
+            self._views.put(key, view)
         self._last_view = (percept, self._subgoal, view)
         return view
 
@@ -555,7 +559,7 @@ class KitchenEnv(gymnasium.Env):
         # The token stands for the pose, the doors, the held object and the bodies in view; with the
         # switches and the sub-goal that is everything an observation shows.
         key = (percept.token, self.world.switches, self._subgoal)
-        if self.cache:
+        if self._obs is not None:
             hit = self._obs.get(key)
             if hit is not None:
                 return hit
@@ -570,8 +574,8 @@ class KitchenEnv(gymnasium.Env):
         obs = encode(self.obs_mode, visible, (x, y, world.camera.height), pose.heading, held,
                      (goal.action, goal.object_type) if goal else None)
         obs.flags.writeable = False
-        if self.cache:
-            self._obs[key] = obs
+        if self._obs is not None:
+            self._obs.put(key, obs)
         return obs
 
     def render(self) -> np.ndarray | None:

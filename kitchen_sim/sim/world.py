@@ -1,26 +1,23 @@
 """KitchenWorld: a kitchen loaded into its own headless PyBullet client, answering physics questions.
 
 Every answer comes from PyBullet geometry queries against the kitchen's URDFs: closest-point queries
-for collisions and door swings, `rayTestBatch` for visibility, joint states for doors, and a short
-fixed-step simulation for dropped objects. Answers are cached per grid cell, heading and
-*geometry signature* (door angles, object positions, the held object), so a repeated question costs
-a dictionary look-up, and a changed world never sees a stale answer. Behind that sits a second
-cache keyed only by what can matter to the answer: the doors, the movable bodies whose boxes meet
-the query's region (`kitchen_sim.core.regions`) and, for a drop, the object dropped. A world that
-differs only by an object moved elsewhere, or held, asks PyBullet nothing new. A percept that must
-be recomputed is then assembled object by object (`kitchen_sim.sim.sightlines`): each object's sighting
-is cached under its own place and the movable bodies near the rays to it, so PyBullet casts only
-the rays that a moved object can change.
+for collisions and door swings, `rayTestBatch` for visibility (`kitchen_sim.sim.sightlines`), joint
+states for doors, and a short fixed-step simulation for dropped objects (`kitchen_sim.sim.settling`).
+This world asks PyBullet every question it is asked; `kitchen_sim.sim.cached_world.CachedWorld`
+answers repeated ones from caches.
+
+Each world state has a *signature*, an int standing for the doors' angles, the movable bodies' poses,
+the held object, the switches and the `KitchenWorld.epoch`: equal signatures mean equal states, and
+`KitchenWorld.restore` returns to any state seen before by its signature.
 """
 
 from __future__ import annotations
 
-import itertools
 import math
 import operator
 import os
 from collections import Counter, deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,14 +28,15 @@ from kitchen_sim.core.errors import SceneError
 from kitchen_sim.core.manifest import MANIFEST, read_manifest
 from kitchen_sim.core.mdp import GRID, Pose
 from kitchen_sim.core.outline import point_in_outline
-from kitchen_sim.core.regions import Box, box_around, in_view_volume, overlapping, shifted
+from kitchen_sim.core.regions import Box, box_around, overlapping
 from kitchen_sim.core.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
 from kitchen_sim.core.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
 from kitchen_sim.scenes import resolve_scene
 from kitchen_sim.sim.bodies import DOOR_LINK, RAY_MASK, ROBOT_HOVER, load_scene
 from kitchen_sim.sim.bullet import connect, pybullet
+from kitchen_sim.sim.cache import CacheSet
 from kitchen_sim.sim.settling import PARK, BodyPose, SettlingClient, settle
-from kitchen_sim.sim.sightlines import RAY_OVERSHOOT, SightLines, Target, TargetSet, cast_rays, sight_lines
+from kitchen_sim.sim.sightlines import SightLines, Target, TargetSet, cast_rays, sight_lines
 from kitchen_sim.sim.snapshots import ROUND, parse_snapshot
 
 ROBOT_RADIUS = 0.2
@@ -48,7 +46,6 @@ DROP_REGION = 0.5
 """Half-side in metres of the column around a release point that a drop can touch while it settles."""
 QUERY_KINDS = ("percept", "collision", "drop")
 """The kinds of PyBullet query that `KitchenWorld.queries` counts."""
-
 
 
 @dataclass(frozen=True)
@@ -66,15 +63,18 @@ class Outcome:
     target: str | None = None
 
 
-_UNKNOWN = object()
-"""Marks an object whose sighting is not cached yet."""
-_ORDER = operator.attrgetter("order")
+ORDER = operator.attrgetter("order")
+"""Sorts sight lines and targets into id order."""
 
-# Moves and turns are most steps; outcomes are immutable, so these two are shared.
 # The robot's orientation at each heading, as PyBullet computes it (every collision query places the robot twice).
 _HEADING_QUATERNIONS = tuple(pybullet.getQuaternionFromEuler((0.0, 0.0, h * math.pi / 2)) for h in range(4))
+# Moves and turns are most steps; outcomes are immutable, so these two are shared.
 _DONE = Outcome(True)
 _BLOCKED = Outcome(False, "collision")
+_PARKED = (0.0, 0.0, 0.0, 1.0)
+
+Release = tuple[str, BodyPose | None]
+"""What releasing the held object gives: ``(why not, None)``, or ``("", where it settled)``."""
 
 
 @dataclass
@@ -107,25 +107,25 @@ class WorldObject:
 
 
 class KitchenWorld:
-    """A kitchen in a headless PyBullet client.
+    """A kitchen in a headless PyBullet client, asking PyBullet every question it is asked.
 
     Args:
         kitchen: A bundled kitchen name, a spec path, or a compiled scene directory.
         fov: Field of view in degrees.
         visibility_distance: Metres within which objects can be seen.
         reach_distance: Metres within which visible objects can be acted on.
-        cache: Whether to cache physics answers (disable to measure the raw cost).
 
     Attributes:
         queries: How many times PyBullet has been asked, by kind (`QUERY_KINDS`).
-        signature: The world-state signature, an id for the geometry (doors, object poses, held
-            object), the switch states and the `epoch`; equal ids mean equal states, within one
-            world. A plain attribute, since every env step reads it; only the world sets it.
+        signature: The world-state signature (see the module docstring). A plain attribute, since
+            every env step reads it; only the world sets it.
         epoch: How many times `invalidate_caches` was called; part of every signature made since.
+        caches: The caches layered over this world's answers (a `CachedWorld`'s, an env's
+            transitions), all cleared by `invalidate_caches`; empty here.
     """
 
     def __init__(self, kitchen: str | os.PathLike[str], *, fov: float = 90.0, visibility_distance: float = 2.0,
-                 reach_distance: float = 1.5, cache: bool = True) -> None:
+                 reach_distance: float = 1.5) -> None:
         if not 0 < fov < 180:
             raise ValueError(f"fov must lie in (0, 180) degrees, got {fov}")
         if visibility_distance <= 0 or reach_distance <= 0:
@@ -135,44 +135,25 @@ class KitchenWorld:
         self.name: str = self.manifest["name"]
         self.camera = Camera(fov, visibility_distance)
         self.reach_distance = reach_distance
-        self.cache = cache
+        self.queries: Counter[str] = Counter()
+        self.epoch = 0
+        self.caches = CacheSet()
+        self._make_caches()
         self._client = connect()
-        self._collide_cache: dict[tuple[Any, ...], bool] = {}
-        self._percept_cache: dict[tuple[Any, ...], Percept] = {}
-        # The same answers keyed by the region's contents (see the module docstring).
-        self._collide_local: dict[tuple[Any, ...], bool] = {}
-        self._percept_local: dict[tuple[Any, ...], Percept] = {}
-        self._percept_held: dict[tuple[int, str], Percept] = {}
-        self._drop_local: dict[tuple[Any, ...], tuple[str, Any]] = {}
-        # Per object (see `kitchen_sim.sim.sightlines`): its sight lines from a pose, and what their rays saw.
-        # Keys hold a pose as a plain tuple: the garbage collector stops tracking plain tuples of
-        # numbers, never named ones, and these caches grow for as long as the world lives.
-        self._static_lines: dict[tuple[int, ...], tuple[SightLines, ...]] = {}
-        self._movable_lines: dict[tuple[tuple[int, ...], str | int], SightLines | None] = {}
-        self._seen: dict[tuple[Any, ...], float | None] = {}
-        # Whether a movable body's box meets a pose's view volume, or a cell's footprint: per pose or
-        # cell, by body token. A token stands for one body in one place, so a body that stays put is
-        # tested once, whatever else moves.
-        self._views_of: dict[tuple[int, ...], dict[int, bool]] = {}
-        self._footprints_of: dict[tuple[int, int], dict[int, bool]] = {}
-        self._door_boxes_at: dict[int, tuple[tuple[int, Box], ...]] = {}
-        self._poses: dict[tuple[int, int, int], Pose] = {}
-        self._body_samples: dict[int, tuple[Any, np.ndarray, Target]] = {}
         # Drops settle in clients of their own (`kitchen_sim.sim.settling`), one without the openable
         # bodies and one with them, by whether an openable body can be reached; each is made at its
         # first drop. Keyed by that choice; None marks one that cannot be used (the scene files are
         # gone, or bodies were moved through PyBullet: `invalidate_caches`).
         self._settlers: dict[bool, SettlingClient | None] = {}
-        self.queries: Counter[str] = Counter()
-        self.epoch = 0
-        # Never reset, so a token is never reused for another view, even across invalidate_caches.
-        self._tokens = itertools.count()
-        self._ray_reach = self.camera.visibility_distance + RAY_OVERSHOOT
-        self._reach_cache: dict[int, frozenset[tuple[int, int]]] = {}
+        # Signatures, and what each stands for, for as long as the world lives: `restore` can return
+        # to any state seen.
         self._interned: dict[tuple[Any, ...], int] = {}
+        self._records: dict[int, tuple[Any, ...]] = {}
+        # One `Pose` object per pose, made at its first use: an env's transitions hold poses for as
+        # long as it lives, and the garbage collector tracks every named tuple.
+        self._poses: dict[tuple[int, int, int], Pose] = {}
         self.objects: dict[str, WorldObject] = {}
         self.held: str | None = None
-        self._sampled = False
         self._uid_to_object: dict[int, str] = {}
         self._uid_to_name: dict[int, str] = {}
         self._load()
@@ -182,11 +163,12 @@ class KitchenWorld:
             raise SceneError(f"{self.scene_dir / MANIFEST}: robot.start {start['start']} is off the {GRID} m grid")
         self.start_pose = Pose(cell[0], cell[1], (int(start["heading"]) // 90) % 4)
         self.pose = self.start_pose
-        self.held: str | None = None
-        self._derived: dict[int, tuple[Any, ...]] = {}
-        self._records: dict[int, tuple[Any, ...]] = {}
+        self._read_static_objects()
         self._changed()
         self._initial_signature = self.signature
+
+    def _make_caches(self) -> None:
+        """Make the caches of a world that caches answers in `caches`, before it loads; none here."""
 
     def _load(self) -> None:
         c = self._client
@@ -199,7 +181,7 @@ class KitchenWorld:
         self._movable: list[str] = []
         # Poses of movable bodies as the world last set them: the exact values snapshots carry, since
         # PyBullet's read-back of a quaternion can differ from what was set in the last bit.
-        self._body_poses: dict[str, tuple[tuple[float, ...], tuple[float, ...]]] = {}
+        self._body_poses: dict[str, BodyPose] = {}
         self._joints: dict[str, float] = {}
         # Every field read here was checked by `kitchen_sim.core.manifest.read_manifest`.
         for body in self.manifest["bodies"]:
@@ -247,6 +229,23 @@ class KitchenWorld:
         """The PyBullet client id, for callers that render or probe the scene."""
         return self._client
 
+    def uid_of(self, name: str) -> int:
+        """The PyBullet body id of a named object or furniture piece (``"<id>-faucet"`` for a sink's faucet)."""
+        if name in self.objects:
+            return self.objects[name].uid
+        return next(uid for uid, n in self._uid_to_name.items() if n == name)
+
+    def object_ids(self, object_type: str) -> tuple[str, ...]:
+        """Return the ids of the objects of a type.
+
+        Args:
+            object_type: A seed object type.
+
+        Returns:
+            Sorted ids.
+        """
+        return self._by_type.get(object_type, ())
+
     # -- geometry -------------------------------------------------------------------------------
 
     @staticmethod
@@ -281,64 +280,125 @@ class KitchenWorld:
         pybullet.resetBasePositionAndOrientation(self.robot, *self._robot_pose(cell, heading),
                                                  physicsClientId=self._client)
 
-    def invalidate_caches(self) -> None:
-        """Forget every cached answer: call after moving bodies directly through PyBullet.
-
-        The movable bodies' poses and the doors' angles are read back from PyBullet, so snapshots
-        and signatures describe the world as it now is: a door at any angle but 0 is open, and a
-        held object moved away from where held objects wait is let go. States recorded before stay
-        restorable. Every signature from now on is new (`epoch` counts the calls), so an env's
-        cached transitions are not replayed into the changed world. Drops settle in the world's own
-        client from now on: the settling clients load the scene's files, which know nothing of what
-        was moved here.
-        """
-        c = self._client
-        for name in self._movable:
-            self._set_body_pose(name, *pybullet.getBasePositionAndOrientation(self.uid_of(name), physicsClientId=c))
-        for name in self._openable:
-            obj = self.objects[name]
-            self._set_joint(name, pybullet.getJointState(obj.uid, obj.door_joint, physicsClientId=c)[0], obj)
-            obj.states["isOpen"] = self._joints[name] != 0.0
-        if self.held is not None and self._body_poses[self.held][0] != PARK:
-            self.objects[self.held].states["isPickedUp"] = False
-            self.held = None
-        for settler in self._settlers.values():
-            if settler is not None:
-                settler.close()
-        self._settlers = {False: None, True: None}
-        self.epoch += 1
-        self._collide_cache.clear()
-        self._percept_cache.clear()
-        self._collide_local.clear()
-        self._percept_local.clear()
-        self._percept_held.clear()
-        self._drop_local.clear()
-        self._static_lines.clear()
-        self._movable_lines.clear()
-        self._seen.clear()
-        self._views_of.clear()
-        self._footprints_of.clear()
-        self._door_boxes_at.clear()
-        self._reach_cache.clear()
-        self._derived.clear()
-        self._body_samples.clear()
-        self._sampled = False
-        self._changed()
-
     def sync_robot(self) -> None:
         """Move the robot's PyBullet body to its current pose (it is moved lazily, only for queries)."""
         self._place_robot(self.pose.cell, self.pose.heading)
 
-    def _contacts(self, uid: int, link: int, exclude: set[int]) -> list[int]:
-        """Return the bodies that a body (or one of its links) touches or penetrates."""
+    def _set_body_pose(self, name: str, pos: tuple[float, ...], quat: tuple[float, ...]) -> None:
+        pos = tuple(round(float(v), ROUND) for v in pos)
+        quat = tuple(round(float(v), ROUND) for v in quat)
+        self._body_poses[name] = (pos, quat)
+        pybullet.resetBasePositionAndOrientation(self.uid_of(name), pos, quat, physicsClientId=self._client)
+
+    def _set_joint(self, name: str, angle: float, obj: WorldObject | None = None) -> None:
+        obj = obj or self.objects[name]
+        angle = round(float(angle), ROUND)
+        self._joints[name] = angle
+        pybullet.resetJointState(obj.uid, obj.door_joint, angle, physicsClientId=self._client)
+
+    def _sample(self, objects: list[WorldObject]) -> list[Any]:
+        """Read each object's box from PyBullet and set its sample points; return the boxes."""
         c = self._client
-        lo, hi = pybullet.getAABB(uid, link, physicsClientId=c)
-        candidates = pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ()
-        hits = []
-        for other in sorted({b for b, _ in candidates} - exclude - {uid}):
-            if pybullet.getClosestPoints(uid, other, 0.0, linkIndexA=link, physicsClientId=c):
-                hits.append(other)
-        return hits
+        boxes = [pybullet.getAABB(obj.uid, -1, physicsClientId=c) for obj in objects]
+        if objects:
+            corners = np.array(boxes, dtype=float)
+            for obj, points in zip(objects, sample_points(corners[:, 0], corners[:, 1]), strict=True):
+                obj.samples, obj.center = points, points[0]
+        return boxes
+
+    def _target(self, obj: WorldObject, key: str | int) -> Target:
+        """What sight lines to an object are drawn from: its place in id order, body and samples."""
+        return Target(self._order.index(obj.id), obj.id, obj.uid, key, obj.samples)
+
+    def _read_static_objects(self) -> None:
+        """Sample the objects that never move, and forget where the movable ones were sampled."""
+        static = [obj for obj in self._ordered if obj.id not in self._movable]
+        self._sample(static)
+        self._static_targets = TargetSet([self._target(obj, obj.id) for obj in static])
+        self._sampled_at: dict[str, BodyPose] = {}
+        self._last_percept: tuple[Any, ...] = (None, None, None)
+
+    def _geometry_changed(self) -> None:
+        """Sample the movable bodies moved since they were last sampled, and list what sight lines go to.
+
+        Called whenever the doors, the movable bodies or the held object may have changed.
+        """
+        moved = [self.objects[name] for name in self._movable if self._sampled_at.get(name) != self._body_poses[name]]
+        self._sample(moved)
+        for obj in moved:
+            self._sampled_at[obj.id] = self._body_poses[obj.id]
+        movable = sorted((self._target(self.objects[name], name) for name in self._movable if name != self.held),
+                         key=ORDER)
+        self._targets = TargetSet(self._static_targets.targets + tuple(movable))
+
+    # -- signatures ----------------------------------------------------------------------------
+
+    def _intern(self, kind: str, value: tuple[Any, ...]) -> int:
+        """Map a (large) signature tuple to a small int, so keys hash fast."""
+        return self._interned.setdefault((kind, value), len(self._interned))
+
+    def _changed(self) -> None:
+        """Recompute the signatures after a change, and what depends on the geometry."""
+        positions = tuple(self._body_poses[name] for name in self._movable)
+        joints = tuple(self._joints[k] for k in self._openable)
+        self._geom_sig = self._intern("geometry", (joints, self.held, positions))
+        self._geometry_changed()
+        self._update_switches()
+
+    def _update_switches(self) -> None:
+        self._state_sig = self._intern("switches", tuple(self.objects[k].states["isToggled"] for k in self._order))
+        self.signature = self._intern("world", (self._geom_sig, self._state_sig, self.epoch))
+        if self.signature not in self._records:
+            self._records[self.signature] = (
+                self._geom_sig, self._state_sig, self.held, dict(self._body_poses), dict(self._joints),
+                tuple((o.states["isOpen"], o.states["isPickedUp"], o.states["isToggled"]) for o in self._ordered),
+                self.epoch)
+
+    @property
+    def geometry(self) -> int:
+        """An id for the geometry alone (doors, movable bodies' poses, held object), within one world."""
+        return self._geom_sig
+
+    @property
+    def switches(self) -> int:
+        """An id for the switch states alone; equal ids mean equal switches, within one world."""
+        return self._state_sig
+
+    def restore(self, signature: int, pose: Pose) -> None:
+        """Return to a world state seen before, by its signature, and a pose: the fast `set_state`.
+
+        Only what differs from the current state is touched in PyBullet.
+
+        Args:
+            signature: A value `signature` had earlier in this world.
+            pose: The robot pose to take.
+
+        Raises:
+            KeyError: If this world never had that signature.
+        """
+        if signature != self.signature:
+            geom, switches, held, bodies, joints, dynamic, epoch = self._records[signature]
+            for name, body_pose in bodies.items():
+                if self._body_poses[name] != body_pose:
+                    self._set_body_pose(name, *body_pose)
+            for name, angle in joints.items():
+                if self._joints[name] != angle:
+                    self._set_joint(name, angle)
+            for obj, (is_open, picked, toggled) in zip(self._ordered, dynamic, strict=True):
+                states = obj.states
+                states["isOpen"], states["isPickedUp"], states["isToggled"] = is_open, picked, toggled
+            self.held = held
+            if epoch != self.epoch:
+                # A state from before `invalidate_caches`: it takes a signature of this epoch, so
+                # nothing keyed by the old one (an env's transitions, a drawn map) is reused.
+                self.pose = pose
+                self._changed()
+                return
+            self._geom_sig, self._state_sig, self.signature = geom, switches, signature
+            self._geometry_changed()
+        self.pose = pose
+
+    # -- queries -------------------------------------------------------------------------------
 
     def collides(self, cell: tuple[int, int]) -> bool:
         """Return whether the robot's footprint at a cell touches anything.
@@ -349,51 +409,19 @@ class KitchenWorld:
         Returns:
             True if a closest-point query finds contact with any body.
         """
-        if not self.cache:
-            return self._collides_now(cell)
-        key = (cell, self._geom_sig)
-        hit = self._collide_cache.get(key)
-        if hit is None:
-            local = (cell, self._doors_sig, self._in_footprint(cell))
-            hit = self._collide_local.get(local)
-            if hit is None:
-                hit = self._collide_local[local] = self._collides_now(cell)
-            self._collide_cache[key] = hit
-        return hit
-
-    def _in_footprint(self, cell: tuple[int, int]) -> tuple[int, ...]:
-        """The tokens of the movable bodies whose boxes overlap the robot's footprint at a cell."""
-        return self._bodies_meeting(self._footprints_of, cell,
-                                    lambda bodies: overlapping(bodies, shifted(self._robot_box, *self.cell_xy(cell))))
-
-    def _bodies_meeting(self, memos: dict[Any, dict[int, bool]], where: Any,
-                        region_test: Callable[[tuple[tuple[int, Box], ...]], tuple[int, ...]]) -> tuple[int, ...]:
-        """The tokens of the movable bodies that a region test keeps, testing only bodies new to this region.
-
-        Args:
-            memos: Per region, whether each body token met it.
-            where: The region's key (a pose or a cell).
-            region_test: Returns the tokens it keeps of the ``(token, box)`` bodies given.
-
-        Returns:
-            The tokens kept, in the order of `_bodies`.
-        """
-        memo = memos.get(where)
-        if memo is None:
-            memo = memos[where] = {}
-        missing = tuple(body for body in self._bodies if body[0] not in memo)
-        if missing:
-            kept = region_test(missing)
-            for token, _ in missing:
-                memo[token] = token in kept
-        return tuple([token for token, _ in self._bodies if memo[token]])
-
-    def _collides_now(self, cell: tuple[int, int]) -> bool:
         self.queries["collision"] += 1
         self._place_robot(cell)
-        result = bool(self._contacts(self.robot, -1, set()))
+        result = bool(self._contacts(self.robot, -1))
         self._place_robot(self.pose.cell, self.pose.heading)
         return result
+
+    def _contacts(self, uid: int, link: int) -> list[int]:
+        """Return the bodies that a body (or one of its links) touches or penetrates."""
+        c = self._client
+        lo, hi = pybullet.getAABB(uid, link, physicsClientId=c)
+        candidates = pybullet.getOverlappingObjects(lo, hi, physicsClientId=c) or ()
+        return [other for other in sorted({b for b, _ in candidates} - {uid})
+                if pybullet.getClosestPoints(uid, other, 0.0, linkIndexA=link, physicsClientId=c)]
 
     def collides_static(self, cell: tuple[int, int]) -> bool:
         """Return whether the footprint at a cell touches static structure, ignoring doors and small objects.
@@ -447,10 +475,7 @@ class KitchenWorld:
         Returns:
             The set of (i, j) cells.
         """
-        key = self._geom_sig
-        if key not in self._reach_cache:
-            self._reach_cache[key] = self.flood_fill(self.collides)
-        return self._reach_cache[key]
+        return self.flood_fill(self.collides)
 
     def percept(self, pose: Pose | None = None) -> Percept:
         """Return the visible and reachable objects from a pose.
@@ -462,207 +487,34 @@ class KitchenWorld:
             The percept.
         """
         pose = pose or self.pose
-        # One step asks for the same percept several times (target choice, the action, the reward);
-        # even uncached, physics answers it once.
+        # One step asks for the percept of the state it is in several times (to choose a target, in
+        # the action, for the reward), and physics answers it once.
         last_pose, last_geom, last = self._last_percept
         if pose == last_pose and self._geom_sig == last_geom:
             return last
-        if not self.cache:
-            hit = self._with_held(self._compute_percept(pose), -1)
-        else:
-            at = tuple(pose)
-            key = (at, self._geom_sig)
-            hit = self._percept_cache.get(key)
-            if hit is None:
-                hit = self._percept_cache[key] = self._local_percept(pose, at)
-        self._last_percept = (pose, self._geom_sig, hit)
-        return hit
-
-    def _local_percept(self, pose: Pose, at: tuple[int, ...]) -> Percept:
-        """The percept from the cache keyed by what is in view: the doors and the movable bodies there.
-
-        The held object waits outside every view, so holding it only adds its own sighting.
-        """
-        in_view = self._in_view(pose, at)
-        local = (at, self._doors_sig, in_view)
-        base = self._percept_local.get(local)
-        if base is None:
-            found = self._compute_percept(pose, in_view)
-            base = self._percept_local[local] = Percept(found.visible, found.reachable, next(self._tokens))
-        if self.held is None:
-            return base
-        held = (base.token, self.held)
-        hit = self._percept_held.get(held)
-        if hit is None:
-            hit = self._percept_held[held] = self._with_held(base, next(self._tokens))
-        return hit
-
-    def _in_view(self, pose: Pose, at: tuple[int, ...]) -> tuple[int, ...]:
-        """The tokens of the movable bodies whose boxes may meet the view volume from a pose (`in_view_volume`)."""
-        return self._bodies_meeting(self._views_of, at, lambda bodies: in_view_volume(
-            bodies, (*self.cell_xy(pose.cell), self.camera.height), self.camera.side_normals(pose.heading),
-            self._ray_reach))
-
-    def _with_held(self, percept: Percept, token: int) -> Percept:
-        """Add the held object, seen at distance 0, to a percept computed without it."""
-        if self.held is None:
-            return percept
-        visible = tuple(sorted((*percept.visible, Sighting(self.held, 0.0, 0.0)), key=lambda s: s.object_id))
-        return Percept(visible, tuple(s.object_id for s in visible if s.distance <= self.reach_distance), token)
-
-    def _compute_percept(self, pose: Pose, near: tuple[int, ...] = ()) -> Percept:
-        """Ask PyBullet what is visible from a pose, leaving out the held object.
-
-        With the cache on, each object's sighting is kept under its place, the doors and the movable
-        bodies near its rays, and PyBullet casts only the rays whose answer is not known. ``near`` holds
-        the tokens of the movable bodies that may be in view (`_in_view`); no other body can meet a ray.
-        Uncached, every body is considered and ``near`` is not used. A query is counted when PyBullet
-        casts at least one ray.
-        """
         eye = self.eye(pose)
-        at = tuple(pose)
-        lines = self._sight_lines(pose, at, eye, near)
-        if self.cache:
-            bodies = tuple(b for b in self._bodies if b[0] in near)
-            doors, known = self._doors_sig, self._seen
-            keys = [(at, line.key, doors, overlapping(bodies, line.box)) for line in lines]
-            seen: list[Any] = [known.get(key, _UNKNOWN) for key in keys]
-            asked = [k for k, d in enumerate(seen) if d is _UNKNOWN]
-            if asked:
-                self.queries["percept"] += 1
-                cast = cast_rays(self._client, eye, [lines[k] for k in asked], RAY_MASK)
-                for k, d in zip(asked, cast, strict=True):
-                    seen[k] = known[keys[k]] = d
-        else:
-            self.queries["percept"] += bool(lines)
-            seen = cast_rays(self._client, eye, lines, RAY_MASK)
+        lines = sorted((line for line in sight_lines(self.camera, eye, pose.heading, self._targets)
+                        if line is not None), key=ORDER)
+        self.queries["percept"] += bool(lines)
+        percept = self._with_held(self._sighted(lines, cast_rays(self._client, eye, lines, RAY_MASK)), -1)
+        self._last_percept = (pose, self._geom_sig, percept)
+        return percept
+
+    def _sighted(self, lines: list[SightLines], seen: list[float | None]) -> Percept:
+        """The percept of the objects whose sight lines saw them at the distances given (None: not seen)."""
         sightings = tuple(Sighting(line.object_id, round(d, 6), line.angle)
                           for line, d in zip(lines, seen, strict=True) if d is not None)
         return Percept(sightings, tuple(s.object_id for s in sightings if s.distance <= self.reach_distance))
 
-    def _sight_lines(self, pose: Pose, at: tuple[int, ...], eye: np.ndarray,
-                     near: tuple[int, ...]) -> Sequence[SightLines]:
-        """The sight lines from a pose to every object but the held one, in id order.
+    def _with_held(self, percept: Percept, token: int) -> Percept:
+        """Add the held object, seen at distance 0, to a percept computed without it.
 
-        Objects that never move have theirs cached per pose; movable ones per pose and body pose.
+        The held object waits at `PARK`, outside every view, so nothing else in the percept changes.
         """
-        camera, heading = self.camera, pose.heading
-        if not self.cache:
-            found = sight_lines(camera, eye, heading, self._all_targets)
-            return sorted((line for line in found if line is not None), key=_ORDER)
-        static = self._static_lines.get(at)
-        if static is None:
-            found = sight_lines(camera, eye, heading, self._static_targets)
-            static = self._static_lines[at] = tuple(line for line in found if line is not None)
-        movable = self._movable_lines
-        targets = [t for t in self._movable_targets if t.key in near]
-        missing = [t for t in targets if (at, t.key) not in movable]
-        for target, line in zip(missing, sight_lines(camera, eye, heading, TargetSet(missing)), strict=True):
-            movable[at, target.key] = line
-        lines = [line for t in targets if (line := movable[at, t.key]) is not None]
-        return sorted((*static, *lines), key=_ORDER) if lines else static
-
-    def _refresh_samples(self) -> None:
-        # Objects that never move keep the samples taken at load, for as long as the world lives.
-        if not self._sampled:
-            self._sample([obj for obj in self.objects.values() if obj.id not in self._movable])
-            self._static_targets = TargetSet([Target(k, oid, self.objects[oid].uid, oid, self.objects[oid].samples)
-                                              for k, oid in enumerate(self._order) if oid not in self._movable])
-        # A movable body's box and samples are kept per place (its token): a new world moves one body.
-        tokens = {name: self._intern("body", (name, self._body_poses[name])) for name in self._movable}
-        known = self._body_samples
-        missing = [self.objects[name] for name, token in tokens.items() if token not in known]
-        for obj, box in zip(missing, self._sample(missing), strict=True):
-            known[tokens[obj.id]] = (box, obj.samples, Target(self._order.index(obj.id), obj.id, obj.uid,
-                                                              tokens[obj.id], obj.samples))
-        for name, token in tokens.items():
-            obj = self.objects[name]
-            obj.samples = known[token][1]
-            obj.center = obj.samples[0]
-        self._bodies = tuple((token, known[token][0]) for token in tokens.values())
-        self._movable_targets = tuple(sorted((known[token][2] for name, token in tokens.items() if name != self.held),
-                                             key=_ORDER))
-        # Uncached, every percept draws every line at once.
-        self._all_targets = TargetSet(self._static_targets.targets + self._movable_targets)
-        self._last_percept: tuple[Any, Any, Any] = (None, None, None)
-        self._sampled = True
-
-    def _sample(self, objects: list[WorldObject]) -> list[Any]:
-        """Read each object's box from PyBullet and set its sample points; return the boxes."""
-        c = self._client
-        boxes = [pybullet.getAABB(obj.uid, -1, physicsClientId=c) for obj in objects]
-        if objects:
-            corners = np.array(boxes, dtype=float)
-            for obj, points in zip(objects, sample_points(corners[:, 0], corners[:, 1]), strict=True):
-                obj.samples, obj.center = points, points[0]
-        return boxes
-
-    # -- signatures ----------------------------------------------------------------------------
-
-    def _set_joint(self, name: str, angle: float, obj: WorldObject | None = None) -> None:
-        obj = obj or self.objects[name]
-        angle = round(float(angle), ROUND)
-        self._joints[name] = angle
-        pybullet.resetJointState(obj.uid, obj.door_joint, angle, physicsClientId=self._client)
-
-    def _update_switches(self) -> None:
-        self._state_sig = self._intern("switches", tuple(self.objects[k].states["isToggled"] for k in self._order))
-        self.signature = self._intern("world", (self._geom_sig, self._state_sig, self.epoch))
-        if self.signature not in self._records:
-            self._records[self.signature] = (
-                self._geom_sig, self._state_sig, self.held, dict(self._body_poses), dict(self._joints),
-                tuple((o.states["isOpen"], o.states["isPickedUp"], o.states["isToggled"]) for o in self._ordered),
-                self.epoch)
-
-    def restore(self, signature: int, pose: Pose) -> None:
-        """Return to a world state seen before, by its signature, and a pose: the fast `set_state`.
-
-        Only what differs from the current state is touched in PyBullet, and the geometry-derived
-        data is reused, so this costs microseconds.
-
-        Args:
-            signature: A value `signature` had earlier in this world.
-            pose: The robot pose to take.
-
-        Raises:
-            KeyError: If this world never had that signature.
-        """
-        if signature != self.signature:
-            geom, switches, held, bodies, joints, dynamic, epoch = self._records[signature]
-            for name, body_pose in bodies.items():
-                if self._body_poses[name] != body_pose:
-                    self._set_body_pose(name, *body_pose)
-            for name, angle in joints.items():
-                if self._joints[name] != angle:
-                    self._set_joint(name, angle)
-            for obj, (is_open, picked, toggled) in zip(self._ordered, dynamic, strict=True):
-                states = obj.states
-                states["isOpen"], states["isPickedUp"], states["isToggled"] = is_open, picked, toggled
-            self.held = held
-            if epoch != self.epoch:
-                # A state from before `invalidate_caches`: it takes a signature of this epoch, so
-                # nothing keyed by the old one (an env's transitions, a drawn map) is reused.
-                self.pose = pose
-                self._changed()
-                return
-            self._load_derived(geom)
-            self._geom_sig, self._state_sig, self.signature = geom, switches, signature
-        self.pose = pose
-
-    def _intern(self, kind: str, value: tuple[Any, ...]) -> int:
-        """Map a (large) signature tuple to a small int, so cache keys hash fast."""
-        return self._interned.setdefault((kind, value), len(self._interned))
-
-    def uid_of(self, name: str) -> int:
-        """The PyBullet body id of a named object or furniture piece (``"<id>-faucet"`` for a sink's faucet)."""
-        if name in self.objects:
-            return self.objects[name].uid
-        return next(uid for uid, n in self._uid_to_name.items() if n == name)
-
-    @property
-    def switches(self) -> int:
-        """An id for the switch states alone; equal ids mean equal switches, within one world."""
-        return self._state_sig
+        if self.held is None:
+            return percept
+        visible = tuple(sorted((*percept.visible, Sighting(self.held, 0.0, 0.0)), key=lambda s: s.object_id))
+        return Percept(visible, tuple(s.object_id for s in visible if s.distance <= self.reach_distance), token)
 
     # -- actions -------------------------------------------------------------------------------
 
@@ -695,11 +547,6 @@ class KitchenWorld:
         return _DONE
 
     def _pose(self, i: int, j: int, heading: int) -> Pose:
-        """The one `Pose` object of a pose, made at its first use.
-
-        Cached transitions hold poses for as long as the env lives, and the garbage collector tracks
-        every named tuple, so one object per pose keeps its full passes short.
-        """
         pose = self._poses.get((i, j, heading))
         if pose is None:
             pose = self._poses[i, j, heading] = Pose(i, j, heading)
@@ -721,7 +568,7 @@ class KitchenWorld:
             return Outcome(False, f"{object_id} is not pickupable", object_id)
         if object_id not in self.percept().reachable:
             return Outcome(False, f"{object_id} is not reachable", object_id)
-        self._set_body_pose(object_id, PARK, (0.0, 0.0, 0.0, 1.0))
+        self._set_body_pose(object_id, PARK, _PARKED)
         pybullet.performCollisionDetection(physicsClientId=self._client)
         obj.states["isPickedUp"] = True
         self.held = object_id
@@ -746,27 +593,20 @@ class KitchenWorld:
         fx, fy = HEADING_VECTORS[self.pose.heading]
         x, y = self.cell_xy(self.pose.cell)
         tx, ty = x + fx * DROP_AHEAD, y + fy * DROP_AHEAD
-        region = box_around(tx, ty, DROP_REGION, -1.0, 3.0)
-        if self.cache:
-            local = (tuple(self.pose), self.held, self._doors_sig, overlapping(self._bodies, region))
-            hit = self._drop_local.get(local)
-            if hit is None:
-                hit = self._drop_local[local] = self._drop_now(obj, tx, ty, region)
-        else:
-            hit = self._drop_now(obj, tx, ty, region)
-        settled = hit[1]
+        why_not, settled = self._release(obj, tx, ty, box_around(tx, ty, DROP_REGION, -1.0, 3.0))
         if settled is None:
-            return Outcome(False, hit[0], obj.id)
+            return Outcome(False, why_not, obj.id)
         self._set_body_pose(obj.id, *settled)
         obj.states["isPickedUp"] = False
         self.held = None
         self._changed()
         return Outcome(True, target=obj.id)
 
-    def _drop_now(self, obj: WorldObject, tx: float, ty: float, region: Box) -> tuple[str, Any]:
-        """Release the held object at (tx, ty) in PyBullet: ``(why not, None)`` or ``("", settled pose)``.
+    def _release(self, obj: WorldObject, tx: float, ty: float, region: Box) -> Release:
+        """Release the held object at (tx, ty) in PyBullet, and return where it settles, or why it cannot.
 
         ``region`` is the column the falling object can touch (`DROP_REGION` around the release point).
+        The object is parked again before returning: `drop` places it where it settled.
         """
         self.queries["drop"] += 1
         c = self._client
@@ -782,24 +622,17 @@ class KitchenWorld:
                                           physicsClientId=c)
         if way[0] >= 0:
             return ("the way in front is blocked", None)
-        hit = down
-        if hit[0] < 0 or hit[4][2] < 0.7:
+        if down[0] < 0 or down[4][2] < 0.7:
             return ("no free space in front", None)
         lo, hi = pybullet.getAABB(obj.uid, -1, physicsClientId=c)
         half = (hi[2] - lo[2]) / 2
-        self._set_body_pose(obj.id, (tx, ty, hit[3][2] + half + 0.002), (0.0, 0.0, 0.0, 1.0))
-        if self._contacts(obj.uid, -1, set()):
-            self._set_body_pose(obj.id, PARK, (0.0, 0.0, 0.0, 1.0))
+        self._set_body_pose(obj.id, (tx, ty, down[3][2] + half + 0.002), _PARKED)
+        if self._contacts(obj.uid, -1):
+            self._set_body_pose(obj.id, PARK, _PARKED)
             pybullet.performCollisionDetection(physicsClientId=c)
             return ("no free space in front", None)
         self._set_body_pose(obj.id, *self._settle(obj.id, region))
         return ("", self._body_poses[obj.id])
-
-    def _set_body_pose(self, name: str, pos: tuple[float, ...], quat: tuple[float, ...]) -> None:
-        pos = tuple(round(float(v), ROUND) for v in pos)
-        quat = tuple(round(float(v), ROUND) for v in quat)
-        self._body_poses[name] = (pos, quat)
-        pybullet.resetBasePositionAndOrientation(self.uid_of(name), pos, quat, physicsClientId=self._client)
 
     def _settle(self, name: str, region: Box) -> BodyPose:
         """Settle a body released where `_body_poses` has it, in the settling client that fits the region.
@@ -809,14 +642,13 @@ class KitchenWorld:
         bodies may have been moved through PyBullet (`invalidate_caches`).
         """
         release = self._body_poses[name]
-        beside = bool(overlapping(self._door_boxes(), region))
-        settler = self._settler(beside) if self._openable else None
+        settler = self._settler(bool(overlapping(self._door_boxes(), region))) if self._openable else None
         if settler is not None:
             try:
                 return settler.settle(name, release, self._body_poses,
                                       self._robot_pose(self.pose.cell, self.pose.heading), self._joints)
             except SceneError:
-                self._settlers[beside] = None
+                self._settlers[settler.fresh] = None
         return settle(self._client, self.uid_of(name), release)
 
     def _settler(self, beside: bool) -> SettlingClient | None:
@@ -832,15 +664,11 @@ class KitchenWorld:
 
     def _door_boxes(self) -> tuple[tuple[int, Box], ...]:
         """The boxes of every openable body's parts (carcass and door) at the doors' current angles."""
-        boxes = self._door_boxes_at.get(self._doors_sig)
-        if boxes is None:
-            c = self._client
-            parts = [(obj.uid, link) for obj in (self.objects[k] for k in self._openable)
-                     for link in range(-1, pybullet.getNumJoints(obj.uid, physicsClientId=c))]
-            boxes = self._door_boxes_at[self._doors_sig] = tuple(
-                (uid, tuple(tuple(corner) for corner in pybullet.getAABB(uid, link, physicsClientId=c)))
-                for uid, link in parts)
-        return boxes
+        c = self._client
+        parts = [(obj.uid, link) for obj in (self.objects[k] for k in self._openable)
+                 for link in range(-1, pybullet.getNumJoints(obj.uid, physicsClientId=c))]
+        return tuple((uid, tuple(tuple(corner) for corner in pybullet.getAABB(uid, link, physicsClientId=c)))
+                     for uid, link in parts)
 
     def set_door(self, object_id: str, open_: bool) -> Outcome:
         """Swing an openable object's door open or closed, unless the swing would hit something.
@@ -861,7 +689,7 @@ class KitchenWorld:
         self._place_robot(self.pose.cell, self.pose.heading)
         for angle in swing_angles(start, end):
             pybullet.resetJointState(obj.uid, obj.door_joint, angle, physicsClientId=c)
-            hits = self._contacts(obj.uid, obj.door_joint, set())
+            hits = self._contacts(obj.uid, obj.door_joint)
             if hits:
                 self._set_joint(object_id, start, obj)
                 names = ", ".join("robot" if h == self.robot else self._uid_to_name.get(h, str(h)) for h in hits)
@@ -899,25 +727,6 @@ class KitchenWorld:
         self.objects[object_id].states["isToggled"] = on
         self._update_switches()
         return Outcome(True, target=object_id)
-
-    def _changed(self) -> None:
-        """Recompute signatures after a change, and the geometry-derived data unless this geometry was seen."""
-        positions = tuple(self._body_poses[name] for name in self._movable)
-        joints = tuple(self._joints[k] for k in self._openable)
-        self._geom_sig = self._intern("geometry", (joints, self.held, positions))
-        self._load_derived(self._geom_sig)
-        self._update_switches()
-
-    def _load_derived(self, geom: int) -> None:
-        """Take the data derived from a geometry's bodies, deriving it from PyBullet the first time."""
-        if geom not in self._derived:
-            self._refresh_samples()
-            self._doors_sig = self._intern("doors", tuple(self._joints[k] for k in self._openable))
-            self._derived[geom] = ({k: (o.samples, o.center) for k, o in self.objects.items()},
-                                   self._movable_targets, self._all_targets, self._bodies, self._doors_sig)
-        per_object, self._movable_targets, self._all_targets, self._bodies, self._doors_sig = self._derived[geom]
-        for k, (samples, center) in per_object.items():
-            self.objects[k].samples, self.objects[k].center = samples, center
 
     # -- snapshots -----------------------------------------------------------------------------
 
@@ -970,13 +779,31 @@ class KitchenWorld:
         self.restore(self._initial_signature, self.start_pose)
         self._initial_signature = self.signature  # of this epoch, once `invalidate_caches` has run
 
-    def object_ids(self, object_type: str) -> tuple[str, ...]:
-        """Return the ids of the objects of a type.
+    def invalidate_caches(self) -> None:
+        """Read the world back from PyBullet and clear `caches`: call after moving bodies directly through PyBullet.
 
-        Args:
-            object_type: A seed object type.
-
-        Returns:
-            Sorted ids.
+        The movable bodies' poses and the doors' angles are read back, so snapshots and signatures
+        describe the world as it now is: a door at any angle but 0 is open, and a held object moved
+        away from where held objects wait is let go. States recorded before stay restorable. Every
+        signature from now on is new (`epoch` counts the calls), so nothing keyed by an old one is
+        reused. Drops settle in the world's own client from now on: the settling clients load the
+        scene's files, which know nothing of what was moved here.
         """
-        return self._by_type.get(object_type, ())
+        c = self._client
+        for name in self._movable:
+            self._set_body_pose(name, *pybullet.getBasePositionAndOrientation(self.uid_of(name), physicsClientId=c))
+        for name in self._openable:
+            obj = self.objects[name]
+            self._set_joint(name, pybullet.getJointState(obj.uid, obj.door_joint, physicsClientId=c)[0], obj)
+            obj.states["isOpen"] = self._joints[name] != 0.0
+        if self.held is not None and self._body_poses[self.held][0] != PARK:
+            self.objects[self.held].states["isPickedUp"] = False
+            self.held = None
+        for settler in self._settlers.values():
+            if settler is not None:
+                settler.close()
+        self._settlers = {False: None, True: None}
+        self.epoch += 1
+        self.caches.clear()
+        self._read_static_objects()
+        self._changed()

@@ -1,0 +1,241 @@
+"""CachedWorld: a `KitchenWorld` that answers repeated questions from bounded caches.
+
+The physics is `KitchenWorld`'s; this layer only decides when PyBullet need not be asked again. An
+answer is kept under what it can depend on (`kitchen_sim.core.regions`): the doors, and the movable
+bodies whose boxes meet the query's region, each standing by a *token* for one body in one place.
+A world that differs only by an object moved elsewhere, or held, asks PyBullet nothing new.
+
+- ``percepts``: a percept, by pose and geometry signature.
+- ``percepts_in_view``: a percept without the held object, by pose, doors and the bodies that may be in
+  view; it is given a token (`kitchen_sim.core.visibility.Percept.token`), so an env can cache what
+  it derives from the percept under that token. ``percepts_held`` adds the held object to one.
+- ``sightings``: the distance one object is seen at (`kitchen_sim.sim.sightlines`), by pose, the
+  object's place, the doors and the bodies near the rays to it: a percept that must be recomputed
+  casts only the rays a moved object can change. ``static_lines`` and ``movable_lines`` keep the
+  sight lines themselves, per pose and per pose and body token.
+- ``collisions``: whether the robot collides at a cell, by cell, doors and the bodies in its footprint.
+- ``drops``: where a released object settles, by pose, object, doors and the bodies in its column.
+- ``geometry``: what a geometry's bodies give the queries above (tokens, boxes, sample points);
+  ``bodies`` keeps a body's box and samples per token.
+- ``reachable``: the reachable cells, by geometry.
+
+Every cache is a `kitchen_sim.sim.cache.BoundedCache` in the world's `caches`, which
+`KitchenWorld.invalidate_caches` clears; `docs/performance.md` gives what each is worth.
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+from kitchen_sim.core.mdp import Pose
+from kitchen_sim.core.regions import Box, in_view_volume, overlapping, shifted
+from kitchen_sim.core.visibility import Percept
+from kitchen_sim.sim.bodies import RAY_MASK
+from kitchen_sim.sim.cache import CacheStats
+from kitchen_sim.sim.sightlines import RAY_OVERSHOOT, SightLines, TargetSet, cast_rays, sight_lines
+from kitchen_sim.sim.world import ORDER, KitchenWorld, Release, WorldObject
+
+LIMITS = {
+    "percepts": 200_000,
+    "percepts_in_view": 200_000,
+    "percepts_held": 100_000,
+    "sightings": 1_000_000,
+    "static_lines": 20_000,
+    "movable_lines": 200_000,
+    "collisions": 200_000,
+    "drops": 50_000,
+    "geometry": 50_000,
+    "bodies": 50_000,
+    "reachable": 1_000,
+}
+"""Each cache's most entries: far above what a long random run on a bundled kitchen fills."""
+
+_UNKNOWN = object()
+"""Marks an object whose sighting is not cached yet."""
+
+
+class CachedWorld(KitchenWorld):
+    """A `KitchenWorld` whose percepts, collisions, drops and reachable cells are cached (module docstring).
+
+    Args:
+        kitchen: A bundled kitchen name, a spec path, or a compiled scene directory.
+        fov: Field of view in degrees.
+        visibility_distance: Metres within which objects can be seen.
+        reach_distance: Metres within which visible objects can be acted on.
+    """
+
+    def _make_caches(self) -> None:
+        new = self.caches.new
+        self._percepts = new("percepts", LIMITS["percepts"])
+        self._percepts_in_view = new("percepts_in_view", LIMITS["percepts_in_view"])
+        self._percepts_held = new("percepts_held", LIMITS["percepts_held"])
+        self._sightings = new("sightings", LIMITS["sightings"])
+        self._static_lines = new("static_lines", LIMITS["static_lines"])
+        self._movable_lines = new("movable_lines", LIMITS["movable_lines"])
+        self._collisions = new("collisions", LIMITS["collisions"])
+        self._drops = new("drops", LIMITS["drops"])
+        self._geometry = new("geometry", LIMITS["geometry"])
+        self._bodies_at = new("bodies", LIMITS["bodies"])
+        self._reachable = new("reachable", LIMITS["reachable"])
+        # Never reset, so a token is never reused for another percept, even across invalidate_caches.
+        self._tokens = itertools.count()
+
+    def cache_stats(self) -> dict[str, CacheStats]:
+        """Return every cache's counts by name, an env's included (`KitchenWorld.caches`)."""
+        return self.caches.stats()
+
+    # -- geometry -------------------------------------------------------------------------------
+
+    def _geometry_changed(self) -> None:
+        derived = self._geometry.get(self._geom_sig)
+        if derived is None:
+            derived = self._geometry.put(self._geom_sig, self._derive())
+        samples, self._movable_targets, self._bodies, self._doors_sig = derived
+        for name, points in zip(self._movable, samples, strict=True):
+            obj = self.objects[name]
+            obj.samples, obj.center = points, points[0]
+
+    def _derive(self) -> tuple[Any, ...]:
+        """What the current geometry gives the queries: samples, sight-line targets, bodies and doors.
+
+        That is each movable body's samples, the targets of sight lines but the held object, each
+        body's ``(token, box)``, and the doors' id. A body's token stands for it in one place; its box
+        and samples are read once per token.
+        """
+        tokens = {name: self._intern("body", (name, self._body_poses[name])) for name in self._movable}
+        entries: dict[str, tuple[Any, ...]] = {}
+        for name, token in tokens.items():
+            entry = self._bodies_at.get(token)
+            if entry is not None:
+                entries[name] = entry
+        missing: list[WorldObject] = [self.objects[name] for name in tokens if name not in entries]
+        for obj, box in zip(missing, self._sample(missing), strict=True):
+            token = tokens[obj.id]
+            entries[obj.id] = self._bodies_at.put(token, (box, obj.samples, self._target(obj, token)))
+        samples = tuple(entries[name][1] for name in self._movable)
+        targets = tuple(sorted((entries[name][2] for name in self._movable if name != self.held), key=ORDER))
+        bodies = tuple((tokens[name], entries[name][0]) for name in self._movable)
+        return samples, targets, bodies, self._intern("doors", tuple(self._joints[k] for k in self._openable))
+
+    # -- queries -------------------------------------------------------------------------------
+
+    def collides(self, cell: tuple[int, int]) -> bool:
+        """Return whether the robot's footprint at a cell touches anything (`KitchenWorld.collides`), cached.
+
+        Args:
+            cell: The (i, j) cell.
+
+        Returns:
+            True if a closest-point query finds contact with any body.
+        """
+        footprint = overlapping(self._bodies, shifted(self._robot_box, *self.cell_xy(cell)))
+        key = (cell, self._doors_sig, footprint)
+        hit = self._collisions.get(key)
+        if hit is None:
+            hit = self._collisions.put(key, super().collides(cell))
+        return hit
+
+    def reachable_cells(self) -> frozenset[tuple[int, int]]:
+        """Return the free cells flood-filled from the start pose (`KitchenWorld.reachable_cells`), cached.
+
+        Returns:
+            The set of (i, j) cells.
+        """
+        hit = self._reachable.get(self._geom_sig)
+        if hit is None:
+            hit = self._reachable.put(self._geom_sig, super().reachable_cells())
+        return hit
+
+    def percept(self, pose: Pose | None = None) -> Percept:
+        """Return the visible and reachable objects from a pose (`KitchenWorld.percept`), cached.
+
+        Args:
+            pose: The pose; the robot's current pose if None.
+
+        Returns:
+            The percept, with a token.
+        """
+        pose = pose or self.pose
+        # Keys hold a pose as a plain tuple: the garbage collector stops tracking plain tuples of
+        # numbers, never named ones, and the caches hold many keys.
+        at = tuple(pose)
+        key = (at, self._geom_sig)
+        hit = self._percepts.get(key)
+        if hit is None:
+            hit = self._percepts.put(key, self._percept_in_view(pose, at))
+        return hit
+
+    def _percept_in_view(self, pose: Pose, at: tuple[int, ...]) -> Percept:
+        """The percept from the cache keyed by what may be in view: the doors and the movable bodies there.
+
+        The held object waits outside every view, so holding it only adds its own sighting.
+        """
+        camera = self.camera
+        in_view = in_view_volume(self._bodies, (*self.cell_xy(pose.cell), camera.height),
+                                 camera.side_normals(pose.heading), camera.visibility_distance + RAY_OVERSHOOT)
+        key = (at, self._doors_sig, in_view)
+        base = self._percepts_in_view.get(key)
+        if base is None:
+            found = self._sightings_from(pose, at, in_view)
+            base = self._percepts_in_view.put(key, Percept(found.visible, found.reachable, next(self._tokens)))
+        if self.held is None:
+            return base
+        held = (base.token, self.held)
+        hit = self._percepts_held.get(held)
+        if hit is None:
+            hit = self._percepts_held.put(held, self._with_held(base, next(self._tokens)))
+        return hit
+
+    def _sightings_from(self, pose: Pose, at: tuple[int, ...], near: tuple[int, ...]) -> Percept:
+        """What is visible from a pose, leaving out the held object, casting only the rays not cached.
+
+        ``near`` holds the tokens of the movable bodies that may be in view; no other body can meet a
+        ray. A query is counted when PyBullet casts at least one ray.
+        """
+        eye = self.eye(pose)
+        lines = self._lines_from(pose, at, eye, near)
+        bodies = tuple(body for body in self._bodies if body[0] in near)
+        doors = self._doors_sig
+        keys = [(at, line.key, doors, overlapping(bodies, line.box)) for line in lines]
+        seen: list[Any] = [self._sightings.get(key, _UNKNOWN) for key in keys]
+        asked = [k for k, d in enumerate(seen) if d is _UNKNOWN]
+        if asked:
+            self.queries["percept"] += 1
+            cast = cast_rays(self._client, eye, [lines[k] for k in asked], RAY_MASK)
+            for k, d in zip(asked, cast, strict=True):
+                seen[k] = self._sightings.put(keys[k], d)
+        return self._sighted(lines, seen)
+
+    def _lines_from(self, pose: Pose, at: tuple[int, ...], eye: Any, near: tuple[int, ...]) -> list[SightLines]:
+        """The sight lines from a pose to the objects that may be seen, in id order.
+
+        That is every object but the held one and the movable bodies out of view (not in ``near``).
+        Lines are cached per pose for objects that never move, per pose and body token for the others.
+        """
+        camera, heading = self.camera, pose.heading
+        static = self._static_lines.get(at)
+        if static is None:
+            found = sight_lines(camera, eye, heading, self._static_targets)
+            static = self._static_lines.put(at, tuple(line for line in found if line is not None))
+        targets = [t for t in self._movable_targets if t.key in near]
+        known: dict[Any, SightLines | None] = {}
+        for t in targets:
+            line = self._movable_lines.get((at, t.key), _UNKNOWN)
+            if line is not _UNKNOWN:
+                known[t.key] = line
+        missing = [t for t in targets if t.key not in known]
+        if missing:
+            for t, line in zip(missing, sight_lines(camera, eye, heading, TargetSet(missing)), strict=True):
+                known[t.key] = self._movable_lines.put((at, t.key), line)
+        lines = [line for t in targets if (line := known[t.key]) is not None]
+        return sorted((*static, *lines), key=ORDER) if lines else list(static)
+
+    # -- actions -------------------------------------------------------------------------------
+
+    def _release(self, obj: WorldObject, tx: float, ty: float, region: Box) -> Release:
+        key = (tuple(self.pose), obj.id, self._doors_sig, overlapping(self._bodies, region))
+        hit = self._drops.get(key)
+        if hit is None:
+            hit = self._drops.put(key, super()._release(obj, tx, ty, region))
+        return hit
