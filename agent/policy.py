@@ -14,7 +14,6 @@ from agent.checkpoint import load_checkpoint
 from agent.qnetwork import QNetwork
 from agent.rundir import kitchen_names, policy_path, read_config
 from kitchen_sim.core.errors import CheckpointError
-from kitchen_sim.env.config import EnvConfig
 from kitchen_sim.env.encoding import obs_size
 from kitchen_sim.episodes.run import RunPolicy
 from kitchen_sim.scenes import BUNDLED
@@ -105,5 +104,6 @@ def load_run_policy(run_dir: str | os.PathLike[str], kitchen: str) -> RunPolicy:
             raise CheckpointError(f"{run_dir}: {kitchen} is not a kitchen of this run (it trained on "
                                   f"{', '.join(config.kitchens)})")
     act = load_policy(run_dir, name)
-    return RunPolicy(act, policy_path(run_dir, config, name),
-                     EnvConfig(scene=str(scenes[name]), obs_mode=config.obs_mode), int(config.max_steps))
+    # The env the run trained and evaluated in, so `record RUN` writes the rewards `evaluate` does.
+    return RunPolicy(act, policy_path(run_dir, config, name), config.env_config(str(scenes[name])),
+                     int(config.max_steps))

@@ -340,8 +340,13 @@ def test_a_plot_interrupted_while_drawn_keeps_the_one_it_had(tmp_path, monkeypat
 def test_a_run_policy_is_found_by_its_kitchen_not_by_a_file_of_the_same_name(tmp_path):
     from agent.policy import load_run_policy
 
-    train(TINY, tmp_path / "run")
-    assert load_run_policy(tmp_path / "run", "grab-apple").scene == "grab-apple"
+    config = replace(TINY, reward="potential", obs_mode="goal", gamma=0.95)
+    train(config, tmp_path / "run")
+    loaded = load_run_policy(tmp_path / "run", "grab-apple")
+    assert loaded.scene == "grab-apple"
+    # `record RUN` acts in the env the run trained and `evaluate` records in: its reward and discount too.
+    env = loaded.env_config
+    assert (env.reward, env.obs_mode, env.gamma) == ("potential", "goal", 0.95)
     impostor = tmp_path / "elsewhere" / "grab-apple.toml"
     impostor.parent.mkdir()
     impostor.write_text("not read")
