@@ -77,6 +77,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"comma-separated task families, taken in turn (default: {','.join(FAMILIES)})")
     p.add_argument("--optimal", type=_optimal_range, metavar="MIN-MAX",
                    help="keep the planner's optimum, in actions, within MIN-MAX (default: each family's band)")
+    p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1); the kitchens do not change")
     p.add_argument("--overwrite", action="store_true", help="replace spec files that already exist")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.set_defaults(func=generate_command)
@@ -209,6 +210,8 @@ def generate_command(args: argparse.Namespace) -> int:
     """Generate kitchens; every argument is checked before the first is generated, so bad input writes nothing."""
     if args.count <= 0:
         raise UsageError(f"--count must be positive, got {args.count}")
+    if args.jobs <= 0:
+        raise UsageError(f"--jobs must be positive, got {args.jobs}")
     options = Options(shapes=args.shapes, families=args.tasks, optimal=args.optimal)
     try:
         options.check()
@@ -223,7 +226,7 @@ def generate_command(args: argparse.Namespace) -> int:
         more = f" and {len(taken) - 1} more" if len(taken) > 1 else ""
         raise UsageError(f"--out {out}: {taken[0].name}{more} exist (pass --overwrite to replace them)")
     kitchens = []
-    for kitchen, path in zip(generate(args.seed, args.count, options), paths, strict=True):
+    for kitchen, path in zip(generate(args.seed, args.count, options, args.jobs), paths, strict=True):
         write_text_atomically(path, kitchen.text)
         kitchens.append({**kitchen.to_json(), "spec": str(path)})
         print(f"{path}: {kitchen.family}, {kitchen.optimal_actions} actions, {kitchen.reachable_cells} reachable "

@@ -129,6 +129,6 @@ FAMILIES: dict[str, Family] = {f.name: f for f in (
     Family("two-step", "two different single goals in order; at most one a pickup, and that one first", (6, 20),
            _several(2)),
     Family("three-step", "three different single goals in order; at most one a pickup, and that one first",
-           (9, 24), _several(3)),
+           (9, 20), _several(3)),
 )}
 """Every task family, by name."""

@@ -16,6 +16,7 @@ from __future__ import annotations
 import itertools
 import tempfile
 from collections.abc import Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,8 +38,10 @@ MAX_ATTEMPTS = 40
 """Streams tried per kitchen before generation gives up on it."""
 STARTS_PER_ATTEMPT = 3
 """Start poses planned from per layout before the next stream is drawn."""
-MAX_STATES = 4_000
-"""The planner's state budget per start pose: a kitchen needing more is passed over, not waited for."""
+MAX_STATES = 1_500
+"""The planner's state budget per start pose. Most kitchens are solved in a few hundred states; the rest
+(some multi-step tasks, whose bound is loose) take thousands or tens of thousands, and are passed over
+rather than waited for."""
 
 _VERBS = {"PickupObject": "pick up the {}", "OpenObject": "open the {}", "ToggleObjectOn": "turn the {} on",
           "ToggleObjectOff": "turn the {} off"}
@@ -165,25 +168,33 @@ def describe(task: Sequence[Goal]) -> str:
     return text[0].upper() + text[1:] + "."
 
 
-def generate(seed: int, count: int, options: Options | None = None) -> Iterator[Generated]:
+def generate(seed: int, count: int, options: Options | None = None, jobs: int = 1) -> Iterator[Generated]:
     """Generate kitchens 0 to count - 1 of a seed.
 
     Args:
         seed: A non-negative seed.
         count: How many kitchens.
         options: What to generate; the defaults if None.
+        jobs: Worker processes; each kitchen depends only on its seed and index, so any number gives the
+            same kitchens.
 
     Yields:
         Each kitchen, in index order.
 
     Raises:
-        ValueError: For options that cannot produce a kitchen (`Options.check`).
+        ValueError: For options that cannot produce a kitchen (`Options.check`), or fewer than one job.
         GenerationError: If some kitchen could not be generated.
     """
     options = options or Options()
     options.check()
-    for index in range(count):
-        yield generate_kitchen(seed, index, options)
+    if jobs < 1:
+        raise ValueError(f"jobs must be at least 1, got {jobs}")
+    if jobs == 1:
+        for index in range(count):
+            yield generate_kitchen(seed, index, options)
+        return
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        yield from pool.map(generate_kitchen, itertools.repeat(seed), range(count), itertools.repeat(options))
 
 
 def generate_kitchen(seed: int, index: int, options: Options | None = None) -> Generated:

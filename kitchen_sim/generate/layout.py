@@ -7,8 +7,8 @@ judge of the result:
 - every piece stands inside the room, touching no other piece;
 - a wall piece stands with its back to a wall, its front facing into the room, and keeps a strip
   `FRONT_CLEARANCE` deep in front of it free of other pieces, for the robot and for its door;
-- a wall piece keeps `CORNER_MARGIN` from the ends of its wall, so pieces on walls that meet at a
-  corner never collide;
+- a wall piece stands in a corner or keeps `CORNER_CLEARANCE` from it, so pieces on the two walls of
+  a corner never wall off a pocket of floor;
 - an island, or a table with its chairs, keeps `FRONT_CLEARANCE` from every other piece.
 
 Small objects stand in slots on counters, islands, tables and the stove, and inside the fridge and
@@ -34,9 +34,10 @@ side, leaving two arms) and a galley (long and narrow, a corridor between two wa
 FRONT_CLEARANCE = 0.9
 """Metres kept free in front of every wall piece and around every island: room for the robot (0.4 m
 across) on the 0.25 m grid, and for a door (at most 0.8 m wide) to swing open."""
-CORNER_MARGIN = 0.8
-"""Metres a wall piece keeps from each end of its wall: more than the deepest piece (the fridge, 0.7 m, and
-its closed door)."""
+CORNER_CLEARANCE = 1.5
+"""Metres a wall piece keeps from an end of its wall unless it stands in that corner (`PIECE_GAP` from it):
+more than the deepest piece and the strip in front of it, so two pieces on the walls of a corner never
+wall off a pocket of floor between them."""
 DOOR_DEPTH = 0.07
 """Metres a closed door reaches in front of its piece (the compiler's hinge offset and door thickness)."""
 PIECE_GAP = 0.1
@@ -351,10 +352,12 @@ def _place_wall_piece(rng: np.random.Generator, floor: _Floor, kind: str, ident:
     for k in rng.permutation(len(walls)):
         a, b, normal = walls[int(k)]
         length = float(np.hypot(b[0] - a[0], b[1] - a[1]))
-        room_left = length - 2 * CORNER_MARGIN - width
-        if room_left < 0:
+        last = length - width - PIECE_GAP
+        if last < PIECE_GAP:
             continue
-        starts = CORNER_MARGIN + PIECE_GAP * np.arange(int(room_left / PIECE_GAP + 1e-9) + 1)
+        middle = CORNER_CLEARANCE + PIECE_GAP * np.arange(int((length - width - 2 * CORNER_CLEARANCE) / PIECE_GAP
+                                                               + 1e-9) + 1)
+        starts = np.unique(np.round(np.concatenate([[PIECE_GAP, last], middle]), 3))
         for start in rng.permutation(starts):
             # An openable's closed door is part of its body, so it counts as part of its footprint.
             rect, keep = _wall_slot(a, b, normal, float(start), width, depth + DOOR_DEPTH * (kind in _OPENABLE))
