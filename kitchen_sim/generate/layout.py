@@ -373,11 +373,10 @@ def _rounded_rect(rect: Rect) -> Rect:
     return Rect(*(round(v, 3) for v in (rect.x0, rect.y0, rect.x1, rect.y1)))
 
 
-def _place_island(rng: np.random.Generator, floor: _Floor, rects: list[tuple[float, float, Rect]]) -> Rect | None:
+def _place_island(rng: np.random.Generator, floor: _Floor, rects: list[Rect]) -> Rect | None:
     """Find a spot for a group of rectangles given relative to their centre; return the group's box."""
     room = floor.room
-    box = Rect(min(r.x0 for _, _, r in rects), min(r.y0 for _, _, r in rects),
-               max(r.x1 for _, _, r in rects), max(r.y1 for _, _, r in rects))
+    box = Rect(min(r.x0 for r in rects), min(r.y0 for r in rects), max(r.x1 for r in rects), max(r.y1 for r in rects))
     xs = np.arange(-box.x0 + FRONT_CLEARANCE, room.width - box.x1 - FRONT_CLEARANCE + 1e-9, GRID)
     ys = np.arange(-box.y0 + FRONT_CLEARANCE, room.depth - box.y1 - FRONT_CLEARANCE + 1e-9, GRID)
     spots = [(float(x), float(y)) for x in xs for y in ys]
@@ -435,7 +434,7 @@ def _add_island(rng: np.random.Generator, floor: _Floor, layout: Layout) -> None
     w, d = (1.2, 1.6, 2.0)[int(rng.integers(3))], 0.8
     if rng.integers(2):
         w, d = d, w
-    placed = _place_island(rng, floor, [(0.0, 0.0, Rect(-w / 2, -d / 2, w / 2, d / 2))])
+    placed = _place_island(rng, floor, [Rect(-w / 2, -d / 2, w / 2, d / 2)])
     if placed is not None:
         facing = "north" if w >= d else "east"
         size = (max(w, d), min(w, d), 0.9)
@@ -450,12 +449,11 @@ def _add_table(rng: np.random.Generator, floor: _Floor, layout: Layout) -> None:
     sides = [("north", (0.0, -d / 2 - 0.05 - chair / 2)), ("south", (0.0, d / 2 + 0.05 + chair / 2)),
              ("east", (-w / 2 - 0.05 - chair / 2, 0.0)), ("west", (w / 2 + 0.05 + chair / 2, 0.0))]
     chosen = [sides[int(k)] for k in sorted(rng.permutation(4)[: int(rng.integers(0, 5))])]
-    rects = [(0.0, 0.0, table)] + [(0.0, 0.0, Rect(x - chair / 2, y - chair / 2, x + chair / 2, y + chair / 2))
-                                  for _, (x, y) in chosen]
+    rects = [table] + [Rect(x - chair / 2, y - chair / 2, x + chair / 2, y + chair / 2) for _, (x, y) in chosen]
     placed = _place_island(rng, floor, rects)
     if placed is None:
         return
-    cx, cy = placed.x0 - min(r.x0 for _, _, r in rects), placed.y0 - min(r.y0 for _, _, r in rects)
+    cx, cy = placed.x0 - min(r.x0 for r in rects), placed.y0 - min(r.y0 for r in rects)
     layout.pieces.append(Piece("table", "table", _rounded_rect(Rect(cx - w / 2, cy - d / 2, cx + w / 2, cy + d / 2)),
                                (w, d, 0.75)))
     for n, (facing, (x, y)) in enumerate(chosen, start=1):
