@@ -557,14 +557,14 @@ def test_invalidate_caches_reads_back_bodies_moved_through_pybullet(request, wor
 # -- the caching layer ------------------------------------------------------------------------
 
 
-def test_a_bounded_cache_evicts_the_least_recently_used_and_counts_look_ups():
+def test_a_bounded_cache_evicts_the_oldest_entry_and_counts_look_ups():
     cache = BoundedCache(2)
     cache.put("a", 1)
     cache.put("b", 2)
-    assert cache.get("a") == 1  # "b" is now the least recently used
+    assert cache.get("a") == 1
     cache.put("c", 3)
-    assert "b" not in cache and cache.get("b", "gone") == "gone"
-    assert cache.get("a") == 1 and cache.get("c") == 3
+    assert "a" not in cache and cache.get("a", "gone") == "gone"
+    assert cache.get("b") == 2 and cache.get("c") == 3
     stats = cache.stats()
     assert (stats.size, stats.limit, stats.hits, stats.misses, stats.evictions) == (2, 2, 3, 1, 1)
     assert stats.hit_rate == 0.75

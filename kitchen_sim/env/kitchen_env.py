@@ -25,7 +25,7 @@ from kitchen_sim.sim.world import KitchenWorld, Outcome
 POSITION_BOUND = 100.0
 """Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
 STATE_VERSION = 1
-CACHE_LIMITS = {"transitions": 1_000_000, "observations": 200_000, "views": 200_000, "targets": 200_000}
+CACHE_LIMITS = {"transitions": 1_000_000, "observations": 200_000}
 """Each of the env's caches' most entries (see `docs/performance.md`): far above what a long random run fills."""
 
 
@@ -70,8 +70,6 @@ _MOVE_SIGN = {int(Actions.MoveAhead): (1, 0), int(Actions.MoveBack): (-1, 0), in
 _DROP = int(Actions.DropHandObject)
 _SIGNATURE, _SUBGOAL = 3, 4
 """Where a state key (`KitchenEnv._state_key`) holds the world signature and the sub-goal."""
-_UNKNOWN = object()
-"""Marks an action whose target is not cached yet (None is a target: nothing fits)."""
 _NAMES = tuple(a.name for a in ACTIONS)
 """Action names by index: an Enum's ``name`` is a Python-level property."""
 _VERB = {Actions.PickupObject: "pick up", Actions.OpenObject: "open", Actions.CloseObject: "close",
@@ -208,11 +206,8 @@ class KitchenEnv(gymnasium.Env):
         self._subgoal_signatures = caches.new("subgoal_starts", len(self._task))
         # Transitions, by state key and action: a repeated visit replays one (`_replay`).
         self._steps = caches.new("transitions", CACHE_LIMITS["transitions"]) if self._replayable else None
-        # Under a percept's token (`CachedWorld`): the observation, what the percept means for a
-        # sub-goal, and an action's target.
+        # Observations, under a percept's token (`CachedWorld`), the switches and the sub-goal.
         self._obs = caches.new("observations", CACHE_LIMITS["observations"]) if cache else None
-        self._views = caches.new("views", CACHE_LIMITS["views"]) if cache else None
-        self._targets = caches.new("targets", CACHE_LIMITS["targets"]) if cache else None
         self._last_view: tuple[Percept | None, int, _View | None] = (None, -1, None)
         self._sync()
 
@@ -462,7 +457,7 @@ class KitchenEnv(gymnasium.Env):
         if index == _DROP:
             return world.drop()
         a = ACTIONS[index]
-        target = self._target(a)
+        target = self._choose_target(a, world.percept())
         if target is None:
             return Outcome(False, f"nothing reachable to {_VERB[a]}")
         if a is Actions.PickupObject:
@@ -470,16 +465,6 @@ class KitchenEnv(gymnasium.Env):
         if a in (Actions.OpenObject, Actions.CloseObject):
             return world.set_door(target, a is Actions.OpenObject)
         return world.toggle(target, a is Actions.ToggleObjectOn)
-
-    def _target(self, a: Actions) -> str | None:
-        percept = self.world.percept()
-        if self.interaction_target == "goal" or percept.token < 0:
-            return self._choose_target(a, percept)
-        key = (percept.token, int(a))
-        target = self._targets.get(key, _UNKNOWN)
-        if target is _UNKNOWN:
-            target = self._targets.put(key, self._choose_target(a, percept))
-        return target
 
     def _choose_target(self, a: Actions, percept: Percept) -> str | None:
         world = self.world
@@ -514,15 +499,11 @@ class KitchenEnv(gymnasium.Env):
         return self._view(percept).shaping
 
     def _view(self, percept: Percept) -> _View:
-        """Return what the percept means for the current sub-goal, cached under the percept's token."""
+        """Return what the percept means for the current sub-goal."""
         last = self._last_view
-        # Uncached percepts have no token; one step asks twice (reward, info) about the same one.
+        # One step asks twice (reward, info) about the same percept.
         if last[0] is percept and last[1] == self._subgoal:
             return last[2]
-        key = (percept.token, self._subgoal)
-        hit = self._views.get(key) if percept.token >= 0 else None
-        if hit is not None:
-            return hit
         goal = self.current_subgoal
         ids = set(self.world.object_ids(goal.object_type)) if goal else set()
         distances = [s.distance for s in percept.visible if s.object_id in ids]
@@ -531,8 +512,6 @@ class KitchenEnv(gymnasium.Env):
         shaping = 0.5 if reachable else 0.5 / max(min(distances), 1e-6) if distances else 0.0
         view = _View(shaping, bool(distances), reachable, tuple(s.object_id for s in percept.visible),
                      percept.reachable)
-        if percept.token >= 0:
-            self._views.put(key, view)
         self._last_view = (percept, self._subgoal, view)
         return view
 

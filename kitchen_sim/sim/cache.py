@@ -41,7 +41,10 @@ class CacheStats:
 
 
 class BoundedCache:
-    """A map that holds at most ``limit`` entries, dropping the least recently used one to take another.
+    """A map that holds at most ``limit`` entries, dropping the oldest one to take another.
+
+    Oldest first, not least recently used: a hit then costs one dictionary look-up and a count, and the
+    env's transition table is hit on most steps.
 
     A limit of 0 stores nothing, so every look-up misses: how a benchmark measures what a cache is worth
     (`resize`).
@@ -79,12 +82,11 @@ class BoundedCache:
         if value is _MISSING:
             self.misses += 1
             return default
-        self._data.move_to_end(key)
         self.hits += 1
         return value
 
     def put(self, key: Hashable, value: Any) -> Any:
-        """Store a value under a key, evicting the least recently used entry beyond the limit.
+        """Store a value under a key, evicting the oldest entry beyond the limit.
 
         Args:
             key: The key.
@@ -101,7 +103,7 @@ class BoundedCache:
         return value
 
     def resize(self, limit: int) -> None:
-        """Change the limit, evicting the least recently used entries beyond it.
+        """Change the limit, evicting the oldest entries beyond it.
 
         Args:
             limit: The most entries held from now on; 0 switches the cache off.

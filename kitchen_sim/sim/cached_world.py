@@ -8,15 +8,14 @@ A world that differs only by an object moved elsewhere, or held, asks PyBullet n
 - ``percepts``: a percept, by pose and geometry signature.
 - ``percepts_in_view``: a percept without the held object, by pose, doors and the bodies that may be in
   view; it is given a token (`kitchen_sim.core.visibility.Percept.token`), so an env can cache what
-  it derives from the percept under that token. ``percepts_held`` adds the held object to one.
+  it derives from the percept under that token.
 - ``sightings``: the distance one object is seen at (`kitchen_sim.sim.sightlines`), by pose, the
   object's place, the doors and the bodies near the rays to it: a percept that must be recomputed
-  casts only the rays a moved object can change. ``static_lines`` and ``movable_lines`` keep the
-  sight lines themselves, per pose and per pose and body token.
+  casts only the rays a moved object can change. ``static_lines`` keeps the sight lines to the
+  objects that never move, per pose.
 - ``collisions``: whether the robot collides at a cell, by cell, doors and the bodies in its footprint.
 - ``drops``: where a released object settles, by pose, object, doors and the bodies in its column.
-- ``geometry``: what a geometry's bodies give the queries above (tokens, boxes, sample points);
-  ``bodies`` keeps a body's box and samples per token.
+- ``geometry``: what a geometry's bodies give the queries above (tokens, boxes, sample points).
 - ``reachable``: the reachable cells, by geometry.
 
 Every cache is a `kitchen_sim.sim.cache.BoundedCache` in the world's `caches`, which
@@ -39,14 +38,11 @@ from kitchen_sim.sim.world import ORDER, KitchenWorld, Release, WorldObject
 LIMITS = {
     "percepts": 200_000,
     "percepts_in_view": 200_000,
-    "percepts_held": 100_000,
     "sightings": 1_000_000,
     "static_lines": 20_000,
-    "movable_lines": 200_000,
     "collisions": 200_000,
     "drops": 50_000,
     "geometry": 50_000,
-    "bodies": 50_000,
     "reachable": 1_000,
 }
 """Each cache's most entries: far above what a long random run on a bundled kitchen fills."""
@@ -69,14 +65,11 @@ class CachedWorld(KitchenWorld):
         new = self.caches.new
         self._percepts = new("percepts", LIMITS["percepts"])
         self._percepts_in_view = new("percepts_in_view", LIMITS["percepts_in_view"])
-        self._percepts_held = new("percepts_held", LIMITS["percepts_held"])
         self._sightings = new("sightings", LIMITS["sightings"])
         self._static_lines = new("static_lines", LIMITS["static_lines"])
-        self._movable_lines = new("movable_lines", LIMITS["movable_lines"])
         self._collisions = new("collisions", LIMITS["collisions"])
         self._drops = new("drops", LIMITS["drops"])
         self._geometry = new("geometry", LIMITS["geometry"])
-        self._bodies_at = new("bodies", LIMITS["bodies"])
         self._reachable = new("reachable", LIMITS["reachable"])
         # Never reset, so a token is never reused for another percept, even across invalidate_caches.
         self._tokens = itertools.count()
@@ -100,23 +93,16 @@ class CachedWorld(KitchenWorld):
         """What the current geometry gives the queries: samples, sight-line targets, bodies and doors.
 
         That is each movable body's samples, the targets of sight lines but the held object, each
-        body's ``(token, box)``, and the doors' id. A body's token stands for it in one place; its box
-        and samples are read once per token.
+        body's ``(token, box)``, and the doors' id. A body's token stands for it in one place.
         """
-        tokens = {name: self._intern("body", (name, self._body_poses[name])) for name in self._movable}
-        entries: dict[str, tuple[Any, ...]] = {}
-        for name, token in tokens.items():
-            entry = self._bodies_at.get(token)
-            if entry is not None:
-                entries[name] = entry
-        missing: list[WorldObject] = [self.objects[name] for name in tokens if name not in entries]
-        for obj, box in zip(missing, self._sample(missing), strict=True):
-            token = tokens[obj.id]
-            entries[obj.id] = self._bodies_at.put(token, (box, obj.samples, self._target(obj, token)))
-        samples = tuple(entries[name][1] for name in self._movable)
-        targets = tuple(sorted((entries[name][2] for name in self._movable if name != self.held), key=ORDER))
-        bodies = tuple((tokens[name], entries[name][0]) for name in self._movable)
-        return samples, targets, bodies, self._intern("doors", tuple(self._joints[k] for k in self._openable))
+        movable = [self.objects[name] for name in self._movable]
+        boxes = self._sample(movable)
+        tokens = [self._intern("body", (obj.id, self._body_poses[obj.id])) for obj in movable]
+        targets = tuple(sorted((self._target(obj, token) for obj, token in zip(movable, tokens, strict=True)
+                                if obj.id != self.held), key=ORDER))
+        bodies = tuple(zip(tokens, boxes, strict=True))
+        doors = self._intern("doors", tuple(self._joints[k] for k in self._openable))
+        return tuple(obj.samples for obj in movable), targets, bodies, doors
 
     # -- queries -------------------------------------------------------------------------------
 
@@ -179,13 +165,7 @@ class CachedWorld(KitchenWorld):
         if base is None:
             found = self._sightings_from(pose, at, in_view)
             base = self._percepts_in_view.put(key, Percept(found.visible, found.reachable, next(self._tokens)))
-        if self.held is None:
-            return base
-        held = (base.token, self.held)
-        hit = self._percepts_held.get(held)
-        if hit is None:
-            hit = self._percepts_held.put(held, self._with_held(base, next(self._tokens)))
-        return hit
+        return base if self.held is None else self._with_held(base, next(self._tokens))
 
     def _sightings_from(self, pose: Pose, at: tuple[int, ...], near: tuple[int, ...]) -> Percept:
         """What is visible from a pose, leaving out the held object, casting only the rays not cached.
@@ -211,24 +191,15 @@ class CachedWorld(KitchenWorld):
         """The sight lines from a pose to the objects that may be seen, in id order.
 
         That is every object but the held one and the movable bodies out of view (not in ``near``).
-        Lines are cached per pose for objects that never move, per pose and body token for the others.
+        Lines to the objects that never move are cached per pose.
         """
         camera, heading = self.camera, pose.heading
         static = self._static_lines.get(at)
         if static is None:
             found = sight_lines(camera, eye, heading, self._static_targets)
             static = self._static_lines.put(at, tuple(line for line in found if line is not None))
-        targets = [t for t in self._movable_targets if t.key in near]
-        known: dict[Any, SightLines | None] = {}
-        for t in targets:
-            line = self._movable_lines.get((at, t.key), _UNKNOWN)
-            if line is not _UNKNOWN:
-                known[t.key] = line
-        missing = [t for t in targets if t.key not in known]
-        if missing:
-            for t, line in zip(missing, sight_lines(camera, eye, heading, TargetSet(missing)), strict=True):
-                known[t.key] = self._movable_lines.put((at, t.key), line)
-        lines = [line for t in targets if (line := known[t.key]) is not None]
+        targets = TargetSet([t for t in self._movable_targets if t.key in near])
+        lines = [line for line in sight_lines(camera, eye, heading, targets) if line is not None]
         return sorted((*static, *lines), key=ORDER) if lines else list(static)
 
     # -- actions -------------------------------------------------------------------------------
