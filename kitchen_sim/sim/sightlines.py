@@ -3,8 +3,8 @@
 An object is seen when a ray from the eye to one of its sample points in the field of view reaches
 it before anything else, and it is seen at the distance of the nearest such point. That answer is a
 function of the object alone and of whatever lies in the box around the eye and the rays' ends, so
-`KitchenWorld` caches it per object, keyed by the object's place and the movable bodies in that box:
-moving one object re-casts only the rays it can block or that lead to it.
+`kitchen_sim.sim.cached_world.CachedWorld` caches it per object, keyed by the object's place and the
+movable bodies in that box: moving one object re-casts only the rays it can block or that lead to it.
 """
 
 from __future__ import annotations
