@@ -132,11 +132,11 @@ def split(name: str, steps: int, seed: int) -> tuple[dict[str, tuple[int, float]
     gc.callbacks.append(on_gc)
     try:
         for a in np.random.default_rng(seed).integers(12, size=steps):
-            known, before = len(inner._steps), dict(queries)
+            known, before = len(inner.world.caches["transitions"]), dict(queries)
             start = time.perf_counter()
             _, _, terminated, truncated, _ = env.step(int(a))
             took = time.perf_counter() - start
-            entry = spent[_class_of(before, queries, len(inner._steps) != known)]
+            entry = spent[_class_of(before, queries, len(inner.world.caches["transitions"]) != known)]
             entry[0] += 1
             entry[1] += took
             if terminated or truncated:

@@ -32,10 +32,10 @@ def main() -> None:
         env = gymnasium.make(BUNDLED[name].env_id)
         inner = env.unwrapped
         _timed(env, actions)
-        transitions = len(inner._steps)
+        transitions = len(inner.world.caches["transitions"])
         best = (float("inf"), float("inf"))
         for _ in range(3):
-            inner._steps.clear()
+            inner.world.caches["transitions"].clear()
             asked = sum(inner.world.queries.values())
             fresh, repeat = _timed(env, actions), _timed(env, actions)
             if sum(inner.world.queries.values()) != asked:

@@ -41,7 +41,7 @@ def _drop_us(world: KitchenWorld, poses: list[Pose]) -> tuple[float, float, floa
     tried = poses[:: max(1, len(poses) // 200)]
     # Untimed drops first, until each settling client has been made (connecting costs 11 ms).
     for pose in tried:
-        if len(world._settlers) == 2:
+        if len(world.settled_drops()) == 2:
             break
         world.set_state({**holding, "pose": list(pose)})
         world.drop()
@@ -49,11 +49,11 @@ def _drop_us(world: KitchenWorld, poses: list[Pose]) -> tuple[float, float, floa
     for pose in tried:
         world.set_state(holding)
         world.pose = pose
-        before = {k: s.drops for k, s in world._settlers.items()}
+        before = world.settled_drops()
         start = time.perf_counter()
         if world.drop().ok:
             took = time.perf_counter() - start
-            beside = world._settlers.get(True) is not None and world._settlers[True].drops != before.get(True)
+            beside = world.settled_drops().get(True) != before.get(True)
             spent[beside][0] += took
             spent[beside][1] += 1
     (away, n_away), (beside, n_beside) = spent[False], spent[True]
@@ -63,7 +63,8 @@ def _drop_us(world: KitchenWorld, poses: list[Pose]) -> tuple[float, float, floa
 def _moved_us(world: CachedWorld, poses: list[Pose]) -> float:
     """Mean microseconds of a cached percept from each pose after the first movable object is lifted 1 mm."""
     state = world.get_state()
-    state["bodies"][world._movable[0]]["position"][2] += 0.001
+    movable = next(name for name, obj in world.objects.items() if obj.pickupable)
+    state["bodies"][movable]["position"][2] += 0.001
     world.set_state(state)
     return _time(world.percept, poses)
 

@@ -99,10 +99,10 @@ def run_env_bench(steps: int = 30_000, seed: int = 0, kitchens: tuple[str, ...] 
         raw.close()
         made = without_caches(gymnasium.make(BUNDLED[name].env_id), without)
         steps_per_second(made, warm, seed + 1000, False)
-        known = len(made.unwrapped._steps)
+        known = len(made.unwrapped.world.caches["transitions"])
         asked = made.unwrapped.world.queries.copy()
         modes["cached_make"]["per_kitchen"][name] = steps_per_second(made, actions, seed, False)
-        first_visits[name] = (len(made.unwrapped._steps) - known) / steps
+        first_visits[name] = (len(made.unwrapped.world.caches["transitions"]) - known) / steps
         physics[name] = {kind: (made.unwrapped.world.queries[kind] - asked[kind]) * 1000 / steps
                          for kind in QUERY_KINDS}
         # The same actions again: every transition is now a look-up, the cost of a repeated visit.

@@ -77,6 +77,8 @@ CAPABILITIES: tuple[Capability, ...] = (
 """Every capability: the one table that says which actions and which state each one governs."""
 CAPABILITY_OF: dict[Actions, Capability] = {action: c for c in CAPABILITIES for action in c.actions}
 """The capability an interaction action needs of the object it acts on."""
+CAPABILITY_OF_STATE: dict[str, Capability] = {c.state: c for c in CAPABILITIES}
+"""The capability that governs each dynamic property."""
 #: Properties that actions change; the others are fixed per object by its spec.
 DYNAMIC_PROPERTIES: frozenset[str] = frozenset(c.state for c in CAPABILITIES)
 
@@ -111,7 +113,7 @@ class Capable:
         Returns:
             True if this has the capability that governs the property.
         """
-        return any(getattr(self, c.name) for c in CAPABILITIES if c.state == state)
+        return getattr(self, CAPABILITY_OF_STATE[state].name)
 
     def abilities(self) -> tuple[Capability, ...]:
         """The capabilities this has, in `CAPABILITIES` order."""

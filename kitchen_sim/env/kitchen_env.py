@@ -190,7 +190,7 @@ class KitchenEnv(gymnasium.Env):
             if not ids:
                 raise ValueError(f"{self.world.name}: the task needs a {goal.object_type}, and the kitchen has none")
             capability = CAPABILITY_OF[goal.action].name
-            if not any(getattr(self.world.objects[i], capability) for i in ids):
+            if not any(self.world.objects[i].can(goal.action) for i in ids):
                 raise ValueError(f"task[{k}]: {goal} needs a {capability} {goal.object_type}, and no "
                                  f"{goal.object_type} in {self.world.name} is {capability}")
         self.action_space = spaces.Discrete(len(ACTIONS))
@@ -468,11 +468,10 @@ class KitchenEnv(gymnasium.Env):
 
     def _choose_target(self, a: Actions, percept: Percept) -> str | None:
         world = self.world
-        capability = CAPABILITY_OF[a].name
         reachable = set(percept.reachable)
         fits = [s for s in percept.visible
                 if s.object_id in reachable and s.object_id != world.held
-                and getattr(world.objects[s.object_id], capability)]
+                and world.objects[s.object_id].can(a)]
         if not fits:
             return None
         if self.interaction_target == "goal":

@@ -14,22 +14,20 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from kitchen_sim.core.manifest import is_number
-from kitchen_sim.core.vocabulary import DYNAMIC_PROPERTIES
+from kitchen_sim.core.vocabulary import CAPABILITY_OF_STATE, DYNAMIC_PROPERTIES
 from kitchen_sim.sim.settling import PARK, BodyPose
 
 ROUND = 5
 """Decimals kept for settled object poses and door angles, so snapshots and signatures are exact."""
-_CAPABILITY = {"isOpen": "openable", "isPickedUp": "pickupable", "isToggled": "toggleable"}
-"""The capability an object needs for each dynamic property to change."""
 
 
 class SnapshotObject(Protocol):
     """What a snapshot check needs to know of an object (`kitchen_sim.sim.world.WorldObject` has it)."""
 
-    pickupable: bool
-    openable: bool
-    toggleable: bool
     states: dict[str, bool]
+
+    def can_change(self, state: str) -> bool:
+        """Whether an action can change a dynamic property of the object."""
 
 
 @dataclass(frozen=True)
@@ -136,8 +134,8 @@ def parse_snapshot(state: Any, objects: Mapping[str, SnapshotObject], bodies: Ma
             if not isinstance(value, bool):
                 raise ValueError(f"{where}: expected true or false, got {value!r}")
             obj = objects[name]
-            if value != obj.states[prop] and not getattr(obj, _CAPABILITY[prop]):
-                raise ValueError(f"{where}: {name} is not {_CAPABILITY[prop]}")
+            if value != obj.states[prop] and not obj.can_change(prop):
+                raise ValueError(f"{where}: {name} is not {CAPABILITY_OF_STATE[prop].name}")
             new_states[name][prop] = value
     _check_agreement(held, {**bodies, **new_bodies}, {**joints, **new_joints},
                      {k: {**o.states, **new_states.get(k, {})} for k, o in objects.items()})

@@ -24,13 +24,14 @@ from typing import Any
 import numpy as np
 
 from kitchen_sim.authoring.compiler import OPEN_ANGLE, grid_point, swing_angles
+from kitchen_sim.core.actions import Actions
 from kitchen_sim.core.errors import SceneError
 from kitchen_sim.core.manifest import MANIFEST, read_manifest
 from kitchen_sim.core.mdp import GRID, Pose
 from kitchen_sim.core.outline import point_in_outline
 from kitchen_sim.core.regions import Box, box_around, overlapping
 from kitchen_sim.core.visibility import HEADING_VECTORS, Camera, Percept, Sighting, sample_points
-from kitchen_sim.core.vocabulary import DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO
+from kitchen_sim.core.vocabulary import CAPABILITY_OF, DYNAMIC_PROPERTIES, PROPERTIES, TYPE_INFO, Capable
 from kitchen_sim.scenes import resolve_scene
 from kitchen_sim.sim.bodies import DOOR_LINK, RAY_MASK, ROBOT_HOVER, load_scene
 from kitchen_sim.sim.bullet import connect, pybullet
@@ -78,7 +79,7 @@ Release = tuple[str, BodyPose | None]
 
 
 @dataclass
-class WorldObject:
+class WorldObject(Capable):
     """An object of the seed vocabulary in the world: a piece of furniture, an appliance or a small item.
 
     Attributes:
@@ -564,7 +565,7 @@ class KitchenWorld:
         obj = self.objects[object_id]
         if self.held is not None:
             return Outcome(False, f"hands full (holding {self.held})", object_id)
-        if not obj.pickupable:
+        if not obj.can(Actions.PickupObject):
             return Outcome(False, f"{object_id} is not pickupable", object_id)
         if object_id not in self.percept().reachable:
             return Outcome(False, f"{object_id} is not reachable", object_id)
@@ -651,6 +652,14 @@ class KitchenWorld:
                 self._settlers[settler.fresh] = None
         return settle(self._client, self.uid_of(name), release)
 
+    def settled_drops(self) -> dict[bool, int]:
+        """How many drops each settling client has settled so far, keyed by whether it settles beside the doors.
+
+        Returns:
+            One entry per settling client made so far (none for a kitchen without openable bodies).
+        """
+        return {beside: settler.drops for beside, settler in self._settlers.items() if settler is not None}
+
     def _settler(self, beside: bool) -> SettlingClient | None:
         """The settling client for drops beside the doors or away from them, made at its first use."""
         if beside not in self._settlers:
@@ -680,7 +689,8 @@ class KitchenWorld:
         Returns:
             The outcome; on failure the door stays where it was.
         """
-        refusal = self._refusal(object_id, "openable", "isOpen", open_, ("closed", "open"))
+        refusal = self._refusal(object_id, Actions.OpenObject if open_ else Actions.CloseObject, open_,
+                               ("closed", "open"))
         if refusal is not None:
             return refusal
         obj = self.objects[object_id]
@@ -699,13 +709,13 @@ class KitchenWorld:
         self._changed()
         return Outcome(True, target=object_id)
 
-    def _refusal(self, object_id: str, capability: str, prop: str, wanted: bool,
-                 words: tuple[str, str]) -> Outcome | None:
+    def _refusal(self, object_id: str, action: Actions, wanted: bool, words: tuple[str, str]) -> Outcome | None:
         """Why an open/close or toggle cannot start: wrong kind, already in that state, or out of reach."""
         obj = self.objects[object_id]
-        if not getattr(obj, capability):
-            return Outcome(False, f"{object_id} is not {capability}", object_id)
-        if obj.states[prop] == wanted:
+        capability = CAPABILITY_OF[action]
+        if not obj.can(action):
+            return Outcome(False, f"{object_id} is not {capability.name}", object_id)
+        if obj.states[capability.state] == wanted:
             return Outcome(False, f"{object_id} is already {words[wanted]}", object_id)
         if object_id not in self.percept().reachable:
             return Outcome(False, f"{object_id} is not reachable", object_id)
@@ -721,7 +731,8 @@ class KitchenWorld:
         Returns:
             The outcome; it fails when the object is already in that state.
         """
-        refusal = self._refusal(object_id, "toggleable", "isToggled", on, ("off", "on"))
+        refusal = self._refusal(object_id, Actions.ToggleObjectOn if on else Actions.ToggleObjectOff, on,
+                               ("off", "on"))
         if refusal is not None:
             return refusal
         self.objects[object_id].states["isToggled"] = on
