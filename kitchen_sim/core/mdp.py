@@ -12,8 +12,9 @@ GRID = 0.25
 """Metres between neighbouring cells; a move is one cell, and every pose lies on this grid."""
 MAX_EPISODE_STEPS = 100
 """Actions after which an episode is truncated (the registered ids' time limit, and the learner's)."""
-OBS_MODES = ("paper", "goal")
-"""Observation layouts: Algorithm 1's vector, and that plus heading, held type and sub-goal."""
+OBS_MODES = ("paper", "goal", "egocentric")
+"""Observation layouts: Algorithm 1's vector; that plus heading, held type and sub-goal; and a
+layout-invariant one in the robot's frame, with an episode memory (`kitchen_sim.env.encoding`)."""
 REWARD_MODES = ("paper", "potential")
 """Figure 1's reward, and its terms used as a potential (see docs/mdp.md)."""
 START_MODES = ("fixed", "random")

@@ -13,17 +13,26 @@ import numpy as np
 from gymnasium import spaces
 
 from kitchen_sim.core.actions import ACTIONS, Actions, to_action
-from kitchen_sim.core.mdp import START_MODES, Pose
+from kitchen_sim.core.mdp import GRID, START_MODES, Pose
 from kitchen_sim.core.visibility import HEADING_VECTORS, Percept
 from kitchen_sim.core.vocabulary import CAPABILITY_OF
 from kitchen_sim.env.config import RENDER_MODES, EnvConfig
-from kitchen_sim.env.encoding import encode, obs_size
+from kitchen_sim.env.encoding import (
+    POSITION_BOUND,
+    EgoMemory,
+    EgoSighting,
+    encode,
+    encode_egocentric,
+    obs_bounds,
+    patch_offsets,
+    robot_frame,
+    world_offset,
+)
 from kitchen_sim.sim.cached_world import CachedWorld
 from kitchen_sim.sim.camera import camera_frame
 from kitchen_sim.sim.world import KitchenWorld, Outcome
 
-POSITION_BOUND = 100.0
-"""Metres: the observation space's bound on the agent's x and y, whatever the kitchen."""
+__all__ = ["POSITION_BOUND", "KitchenEnv", "SubGoal"]
 STATE_VERSION = 1
 CACHE_LIMITS = {"transitions": 1_000_000, "observations": 200_000}
 """Each of the env's caches' most entries (see `docs/performance.md`): far above what a long random run fills."""
@@ -46,9 +55,10 @@ class SubGoal:
         return f"{self.action.name}({self.object_type})"
 
 
-_Step = tuple[tuple[int, ...], Pose, np.ndarray, float, bool, dict[str, Any]]
+_Step = tuple[tuple[int, ...], Pose, np.ndarray | None, float, bool, dict[str, Any]]
 """A cached transition: the state key it leads to (which holds the world signature), the pose, and the
-observation, reward, termination and info `step` returns. A plain tuple: it is built on every new
+observation, reward, termination and info `step` returns (the observation is None in ``egocentric``
+mode, whose memory part is made at every step). A plain tuple: it is built on every new
 transition and unpacked on every repeated one, and a tuple display costs less than calling a
 class's ``__init__``."""
 
@@ -110,6 +120,24 @@ class KitchenEnv(gymnasium.Env):
     | 277-282 | current sub-goal's action, one-hot over the six interaction actions | {0, 1} |
     | 283-300 | current sub-goal's object type, one-hot | {0, 1} |
 
+    ``obs_mode="egocentric"``, length 479, has no absolute coordinate or heading (the same along an
+    action sequence in two kitchens that differ by a translation of the whole layout):
+
+    | index | meaning | range |
+    |---|---|---|
+    | 17 t | an object of type t is visible (the held one is not counted) | {0, 1} |
+    | 17 t + 1 | the nearest visible one is reachable | {0, 1} |
+    | 17 t + 2, 17 t + 3 | its centre's offset in cells ahead and left of the robot, clipped | [-8, 8] |
+    | 17 t + 4 + p | it has property p | {0, 1} |
+    | 306-330 | blocked (the world's collision answer) at -2..2 cells ahead and left | {0, 1} |
+    | 331-348 | type of the held object, one-hot | {0, 1} |
+    | 349-354, 355-372 | current sub-goal's action and object type, one-hot | {0, 1} |
+    | 373-377 | its nearest visible object: visible, reachable, ahead, left, targeted now | {0, 1}, [-8, 8] |
+    | 378-426 | memory: 7 x 7 blocks of 3 x 3 cells around the robot, visited this episode | {0, 1} |
+    | 427-475 | memory: the blocks where objects of the sub-goal's type were seen this episode | {0, 1} |
+    | 476-478 | memory: a sub-goal object seen this episode; the last one's offset ahead, left | {0, 1}, [-16, 16] |
+
+    The memory is the episode's (``reset`` clears it): the env caches only the rest (see docs/mdp.md).
     `kitchen_sim.env.encoding.index_table(mode)` lists every index by name.
 
     ## Rewards
@@ -138,7 +166,7 @@ class KitchenEnv(gymnasium.Env):
     ``max_episode_steps=100`` at registration.
 
     ## Arguments
-    ``scene`` (bundled name, spec path or scene directory), ``obs_mode`` (``paper`` | ``goal``),
+    ``scene`` (bundled name, spec path or scene directory), ``obs_mode`` (``paper`` | ``goal`` | ``egocentric``),
     ``interaction_target`` (``nearest`` | ``goal``), ``fov`` (degrees, 90), ``visibility_distance``
     (m, 2.0), ``reach_distance`` (m, 1.5, at least 1), ``cache`` (True), ``task`` (a list of (action, type)
     pairs overriding the spec's task), ``reward`` (``paper`` | ``potential``), ``gamma`` (0.99, for
@@ -175,7 +203,6 @@ class KitchenEnv(gymnasium.Env):
         self.reward_mode = config.reward
         self.gamma = config.gamma
         self.obs_mode = config.obs_mode
-        size = obs_size(config.obs_mode)
         self.world = (CachedWorld if cache else KitchenWorld)(
             config.scene, fov=fov, visibility_distance=visibility_distance, reach_distance=reach_distance)
         self.interaction_target = config.interaction_target
@@ -195,10 +222,7 @@ class KitchenEnv(gymnasium.Env):
                                  f"{goal.object_type} in {self.world.name} is {capability}")
         self.action_space = spaces.Discrete(len(ACTIONS))
         # One bound for every kitchen, so vector envs and multi-task learners can mix kitchens.
-        low = np.zeros(size, dtype=np.float32)
-        high = np.ones(size, dtype=np.float32)
-        low[252:255] = (-POSITION_BOUND, -POSITION_BOUND, 0.0)
-        high[252:255] = (POSITION_BOUND, POSITION_BOUND, 3.0)
+        low, high = obs_bounds(config.obs_mode)
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self._subgoal = 0
         # In the world's caches, so that `KitchenWorld.invalidate_caches` clears them with its own.
@@ -206,8 +230,11 @@ class KitchenEnv(gymnasium.Env):
         self._subgoal_signatures = caches.new("subgoal_starts", len(self._task))
         # Transitions, by state key and action: a repeated visit replays one (`_replay`).
         self._steps = caches.new("transitions", CACHE_LIMITS["transitions"]) if self._replayable else None
-        # Observations, under a percept's token (`CachedWorld`), the switches and the sub-goal.
+        # Observations, under a percept's token (`CachedWorld`), the switches and the sub-goal; in
+        # egocentric mode only the part that is a function of the state, under the state key.
         self._obs = caches.new("observations", CACHE_LIMITS["observations"]) if cache else None
+        # The egocentric mode's episode memory: not a function of the state, so never cached.
+        self._memory = EgoMemory() if self.obs_mode == "egocentric" else None
         self._last_view: tuple[Percept | None, int, _View | None] = (None, -1, None)
         self._sync()
 
@@ -345,6 +372,8 @@ class KitchenEnv(gymnasium.Env):
         self._sync()
         percept = self.world.percept()
         info = self._info(percept, Outcome(True), None, False)
+        if self._memory is not None:
+            self._memory.clear()
         return self._observe(percept).copy(), info
 
     def _subgoal_signature(self, k: int) -> int:
@@ -425,7 +454,8 @@ class KitchenEnv(gymnasium.Env):
         self._key = self._state_key()
         self._at = world.pose
         if self._steps is not None:
-            self._steps.put(key, (self._key, self.world.pose, obs, reward, done, info))
+            self._steps.put(key, (self._key, self.world.pose, None if self._memory is not None else obs, reward,
+                                  done, info))
         return obs.copy(), reward, done, False, dict(info)
 
     def _replay(self, transition: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -439,6 +469,9 @@ class KitchenEnv(gymnasium.Env):
         self._subgoal = after[_SUBGOAL]
         self._key = after
         self._at = pose
+        if obs is None:
+            # Egocentric: the memory part is this episode's, so the observation is made anew.
+            obs = self._observe(None)
         return obs.copy(), reward, terminated, False, dict(info)
 
     def _fits_goal(self, target: str | None, goal: SubGoal) -> bool:
@@ -481,6 +514,14 @@ class KitchenEnv(gymnasium.Env):
                     return s.object_id
             return fits[int(self.np_random.integers(len(fits)))].object_id
         return min(fits, key=lambda s: (s.angle, s.distance, s.object_id)).object_id
+
+    def _nearest_target(self, a: Actions, percept: Percept) -> str | None:
+        """The object the ``nearest`` rule would act on (with either rule: no random draw)."""
+        world = self.world
+        reachable = set(percept.reachable)
+        fits = [s for s in percept.visible
+                if s.object_id in reachable and s.object_id != world.held and world.objects[s.object_id].can(a)]
+        return min(fits, key=lambda s: (s.angle, s.distance, s.object_id)).object_id if fits else None
 
     def _reward(self, outcome: Outcome, completed: bool, percept: Percept, before: float) -> float:
         if self.reward_mode == "potential":
@@ -533,7 +574,10 @@ class KitchenEnv(gymnasium.Env):
             "reachable": view.reachable,
         }
 
-    def _observe(self, percept: Percept) -> np.ndarray:
+    def _observe(self, percept: Percept | None) -> np.ndarray:
+        if self._memory is not None:
+            return self._observe_egocentric(percept)
+        assert percept is not None
         # The token stands for the pose, the doors, the held object and the bodies in view; with the
         # switches and the sub-goal that is everything an observation shows.
         key = (percept.token, self.world.switches, self._subgoal)
@@ -555,6 +599,44 @@ class KitchenEnv(gymnasium.Env):
         if self._obs is not None:
             self._obs.put(key, obs)
         return obs
+
+    def _observe_egocentric(self, percept: Percept | None) -> np.ndarray:
+        """The egocentric observation: its Markov part (cached under the state key), then the memory's."""
+        assert self._memory is not None
+        world = self.world
+        pose = world.pose
+        goal = self.current_subgoal
+        # The state key holds everything the Markov part shows, collisions included (the world signature
+        # covers every body, also those out of view).
+        key = ("egocentric", pose.i, pose.j, pose.heading, world.signature, self._subgoal)
+        hit = self._obs.get(key) if self._obs is not None else None
+        if hit is None:
+            percept = percept if percept is not None else world.percept()
+            reachable = set(percept.reachable)
+            seen = []
+            sightings = []
+            for s in percept.visible:
+                if s.object_id == world.held:
+                    continue
+                obj = world.objects[s.object_id]
+                ci, cj = float(obj.center[0]) / GRID, float(obj.center[1]) / GRID
+                ahead, left = robot_frame(ci - pose.i, cj - pose.j, pose.heading)
+                seen.append((obj.type, ci, cj, s.distance))
+                sightings.append(EgoSighting(obj.type, s.object_id in reachable, obj.states, ahead, left, s.distance))
+            blocked = [world.collides((pose.i + di, pose.j + dj))
+                       for di, dj in (world_offset(a, b, pose.heading) for a, b in patch_offsets())]
+            held = world.objects[world.held].type if world.held else None
+            target = self._nearest_target(goal.action, percept) if goal else None
+            targeted = target is not None and world.objects[target].type == goal.object_type
+            markov = encode_egocentric(sightings, blocked, held, (goal.action, goal.object_type) if goal else None,
+                                       targeted)
+            hit = (markov, tuple(seen))
+            if self._obs is not None:
+                self._obs.put(key, hit)
+        markov, seen = hit
+        self._memory.observe(pose.cell, seen)
+        memory = self._memory.encode(pose.cell, pose.heading, goal.object_type if goal else None)
+        return np.concatenate((markov, memory))
 
     def render(self) -> np.ndarray | None:
         """Return the robot camera's view as an RGB array (``render_mode="rgb_array"``).
