@@ -19,6 +19,7 @@ from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, TUNED, Tr
 from agent.rundir import kitchen_names, read_config
 from kitchen_sim.cli import UsageError, emit, seed
 from kitchen_sim.core.files import check_writable
+from kitchen_sim.core.manifest import MANIFEST
 from kitchen_sim.episodes.run import RunPolicy
 from kitchen_sim.scenes import KITCHEN_NAMES, resolve_scene, spec_path
 
@@ -32,14 +33,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     defaults = TrainConfig()
     p = sub.add_parser("train", help="train Double-DQN policies (per kitchen, or one multitask policy)")
     p.add_argument("--kitchens", default=None,
-                   help="'all' (default), or comma-separated bundled names and/or scene spec paths")
+                   help="'all' (default), or comma-separated bundled names, scene spec paths and/or directories "
+                        "of specs (DIR/: its *.toml and *.json, sorted)")
     p.add_argument("--protocol", choices=PROTOCOLS, default=None, help="per-kitchen (default) or multitask")
     p.add_argument("--episodes", type=int, default=None,
                    help=f"most episodes per kitchen and attempt, N (default {defaults.episodes}); a restart "
                         "starts a fresh attempt with the whole budget")
     p.add_argument("--seed", type=seed, default=None, help="run seed (default 0)")
     p.add_argument("--obs-mode", choices=OBS_MODES, default=None,
-                   help="observation vector (default goal; --paper: paper; multitask needs goal)")
+                   help="observation vector (default goal; --paper: paper; multitask needs goal or egocentric)")
     p.add_argument("--train-start", choices=START_MODES, default=None,
                    help="where training episodes start (default alternate random/fixed; --paper: fixed)")
     p.add_argument("--paper", action="store_true",
@@ -69,6 +71,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("run_dir", help="a run directory written by 'kitchen-sim train'")
     p.add_argument("--no-episodes", action="store_true",
                    help="skip recording each kitchen's test episode, GIF and map into RUN_DIR/episodes/")
+    p.add_argument("--kitchens", default=None,
+                   help="evaluate a multitask run's policy zero-shot on these kitchens instead (as train's "
+                        "--kitchens: names, spec paths, DIR/ of specs); records no episodes")
     p.add_argument("--json", action="store_true", help="print one JSON document")
     p.set_defaults(func=evaluate_command)
 
@@ -92,9 +97,36 @@ def parse_kitchens(value: str | None) -> tuple[str, ...]:
     for item in (part.strip() for part in value.split(",")):
         if not item:
             raise ValueError(f"--kitchens: empty entry in {value!r}")
-        resolve_scene(item)
-        kitchens.append(item if item in KITCHEN_NAMES else str(Path(item).resolve()))
+        for kitchen in spec_dir(item) or [item]:
+            try:
+                resolve_scene(kitchen)
+            except ValueError as exc:
+                raise ValueError(f"--kitchens: {exc}") from None
+            kitchens.append(kitchen if kitchen in KITCHEN_NAMES else str(Path(kitchen).resolve()))
     return tuple(kitchens)
+
+
+def spec_dir(item: str) -> list[str]:
+    """Return the spec files of a directory of specs, sorted; ``[]`` for anything else.
+
+    A directory holding ``scene.json`` is a compiled scene, not a directory of specs.
+
+    Args:
+        item: One ``--kitchens`` entry.
+
+    Returns:
+        The directory's ``*.toml`` and ``*.json`` paths, sorted by name.
+
+    Raises:
+        ValueError: For a directory of specs that holds none.
+    """
+    path = Path(item)
+    if item in KITCHEN_NAMES or not path.is_dir() or (path / MANIFEST).is_file():
+        return []
+    specs = sorted(str(f) for f in path.iterdir() if f.is_file() and f.suffix in (".toml", ".json"))
+    if not specs:
+        raise ValueError(f"--kitchens: {item} holds no .toml or .json spec (and no scene.json)")
+    return specs
 
 
 def config_from_args(args: argparse.Namespace) -> TrainConfig:
@@ -166,12 +198,23 @@ def train_command(args: argparse.Namespace) -> int:
 
 def evaluate_command(args: argparse.Namespace) -> int:
     """Evaluate a run's saved policies greedily from each kitchen's fixed start."""
+    kitchens = parse_kitchens(args.kitchens) if args.kitchens is not None else None
+    if kitchens is not None and args.no_episodes:
+        raise UsageError("--no-episodes: zero-shot evaluation (--kitchens) records no episodes anyway")
     require_train_extra("kitchen-sim evaluate")
     # Imported here to defer torch.
-    from agent.evaluate import evaluate_run
+    from agent.evaluate import evaluate_kitchens, evaluate_run
 
-    doc = evaluate_run(args.run_dir, episodes=not args.no_episodes)
-    emit(args, doc, "\n".join(_row_text(r) for r in doc["kitchens"]))
+    if kitchens is not None:
+        doc = evaluate_kitchens(args.run_dir, kitchens)
+        summary = doc["summary"]
+        text = [_row_text(r) + f" ratio={r['optimal_ratio']:.2f}" for r in doc["kitchens"]]
+        text.append(f"{summary['kitchens']} kitchens: success {summary['success']:.3f} (completed with 0 fails), "
+                    f"completed {summary['completed']:.3f}, optimal-action ratio {summary['optimal_ratio']:.3f}")
+        emit(args, doc, "\n".join(text))
+    else:
+        doc = evaluate_run(args.run_dir, episodes=not args.no_episodes)
+        emit(args, doc, "\n".join(_row_text(r) for r in doc["kitchens"]))
     # A kitchen its policy does not complete is a negative verdict, not bad input (that is 2).
     return 0 if all(row["success"] for row in doc["kitchens"]) else 1
 

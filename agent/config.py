@@ -22,6 +22,8 @@ from kitchen_sim.env.config import EnvConfig
 from kitchen_sim.scenes import display_name
 
 PROTOCOLS = ("per-kitchen", "multitask")
+GOAL_CONDITIONED = ("goal", "egocentric")
+"""Observation modes that show the current sub-goal: the ones one network for many kitchens can use."""
 START_MODES = (*ENV_START_MODES, "alternate")
 """Training starts: the env's, or ``alternate`` (random, then fixed, in turn)."""
 MAX_EPISODES = 1_000_000
@@ -46,8 +48,9 @@ class TrainConfig:
     network over all kitchens, their episodes interleaved round-robin)."""
 
     obs_mode: str = "paper"
-    """Observation vector: ``paper`` (255 floats, Algorithm 1) or ``goal`` (301, adds heading, held type
-    and the current sub-goal). ``multitask`` needs ``goal``, since the task must be in the observation."""
+    """Observation vector: ``paper`` (255 floats, Algorithm 1), ``goal`` (301, adds heading, held type
+    and the current sub-goal) or ``egocentric`` (479, layout-invariant, in the robot's frame, with an
+    episode memory). ``multitask`` needs ``goal`` or ``egocentric``, since the task must be in the observation."""
 
     seed: int = 0
     """Seeds torch (network initialisation) and the numpy generator behind exploration, replay sampling
@@ -176,8 +179,9 @@ class TrainConfig:
             raise ValueError(f"protocol: {self.protocol!r} is not one of {', '.join(PROTOCOLS)}")
         if self.obs_mode not in OBS_MODES:
             raise ValueError(f"obs_mode: {self.obs_mode!r} is not one of {', '.join(OBS_MODES)}")
-        if self.protocol == "multitask" and self.obs_mode != "goal":
-            raise ValueError("obs_mode: the multitask protocol needs obs_mode='goal' (the task must be observed)")
+        if self.protocol == "multitask" and self.obs_mode not in GOAL_CONDITIONED:
+            raise ValueError("obs_mode: the multitask protocol needs obs_mode='goal' or 'egocentric' (the task must "
+                             "be observed)")
         if self.reward not in REWARD_MODES:
             raise ValueError(f"reward: {self.reward!r} is not one of {', '.join(REWARD_MODES)}")
         if self.train_start not in START_MODES:

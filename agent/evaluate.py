@@ -14,7 +14,8 @@ from agent.rundir import kitchen_names, policy_path, read_config
 from kitchen_sim.env.kitchen_env import KitchenEnv
 from kitchen_sim.episodes.record import record_episode
 from kitchen_sim.episodes.run import policy_source
-from kitchen_sim.planner.store import run_plans
+from kitchen_sim.planner.store import optimal_plan, run_plans
+from kitchen_sim.scenes import display_name
 
 
 class Rollout(NamedTuple):
@@ -101,3 +102,64 @@ def evaluate_run(run_dir: str | os.PathLike[str], *, episodes: bool = True) -> d
             row["episode"] = str(recorded["episode"])
         rows.append(row)
     return {"kitchens": rows}
+
+
+def zero_shot_row(name: str, result: Rollout, optimal_actions: int) -> dict[str, Any]:
+    """Score one rollout as the generalisation benchmark does.
+
+    Args:
+        name: The kitchen's short name.
+        result: The greedy rollout.
+        optimal_actions: The planner's optimal length.
+
+    Returns:
+        ``name, success, completed, actions, fails, optimal_actions, optimal_ratio``: ``success`` is the task
+        completed with no failed action; ``optimal_ratio`` is optimal / actions on success, else 0.
+    """
+    clean = result.success and result.fails == 0
+    return {"name": name, "success": clean, "completed": result.success, "actions": result.actions,
+            "fails": result.fails, "optimal_actions": optimal_actions,
+            "optimal_ratio": optimal_actions / result.actions if clean else 0.0}
+
+
+def evaluate_kitchens(run_dir: str | os.PathLike[str], kitchens: list[str] | tuple[str, ...],
+                      *, policy: Callable[[np.ndarray], int] | None = None) -> dict[str, Any]:
+    """Evaluate a multitask run's policy zero-shot on other kitchens, from each one's fixed start.
+
+    The planner only judges: each kitchen's optimal length comes from `optimal_plan` (and its cache).
+    One env is open at a time.
+
+    Args:
+        run_dir: A multitask run directory.
+        kitchens: Bundled names, spec paths or scene directories.
+        policy: The policy to use instead of the run's saved one (the benchmark's seam).
+
+    Returns:
+        ``{"kitchens": [zero_shot_row, ...], "summary": {"kitchens", "success", "completed",
+        "optimal_ratio"}}``, the summary's rates being means over the kitchens.
+
+    Raises:
+        ValueError: If the run is not multitask (its policies belong to their kitchens).
+        CheckpointError: If the policy checkpoint is missing, corrupt or mismatched.
+        PlanningError: If a kitchen cannot be planned.
+    """
+    config = read_config(run_dir)
+    if config.protocol != "multitask":
+        raise ValueError(f"{run_dir}: a {config.protocol} run has one policy per kitchen; zero-shot evaluation "
+                         "on other kitchens needs a multitask run")
+    if policy is None:
+        policy = load_policy(run_dir, kitchen_names(config)[0])
+    rows = []
+    for scene in kitchens:
+        optimal = optimal_plan(scene)
+        env = KitchenEnv.from_config(config.env_config(scene))
+        try:
+            result = greedy_rollout(env, policy, config.max_steps)
+        finally:
+            env.close()
+        rows.append(zero_shot_row(display_name(scene), result, optimal.length))
+    n = len(rows)
+    summary = {"kitchens": n, "success": sum(r["success"] for r in rows) / n,
+               "completed": sum(r["completed"] for r in rows) / n,
+               "optimal_ratio": sum(r["optimal_ratio"] for r in rows) / n}
+    return {"kitchens": rows, "summary": summary}
