@@ -3,8 +3,8 @@
 Collision and visibility are timed uncached (`KitchenWorld`: PyBullet answers) against the cached
 look-up (`CachedWorld`, warmed), side by side, on every bundled kitchen, over all of its reachable
 poses. ``moved us`` times visibility again from every pose once one object has been lifted by a
-millimetre: a new world, in which each pose's percept is rebuilt from per-object sightings and only
-the rays near that object are cast again. A drop (release, free-space check and settling) is timed
+millimetre: a new world, in which each pose's percept casts rays again, but the sight lines to the
+objects that never move come from the ``static_lines`` cache. A drop (release, free-space check and settling) is timed
 uncached over the poses where it succeeds, from up to 200 poses: ``drop us`` for those that settled
 in the client without the doors (`kitchen_sim.sim.settling`), ``door-free`` their share, and
 ``beside us`` for the rest, which settle in a client with the doors that is reset and reloaded

@@ -70,17 +70,6 @@ def test_view_volume_drops_boxes_behind_beside_or_beyond_the_view():
     assert in_view_volume(boxes, eye, camera.side_normals(2), 2.02) == (2, 6)
 
 
-def _holding(world: KitchenWorld) -> str:
-    """Pick up the first pickupable object reachable from some pose, and return its id."""
-    for pose in _poses(world):
-        for oid in world.percept(pose).reachable:
-            if world.objects[oid].pickupable:
-                world.pose = pose
-                assert world.pickup(oid).ok
-                return oid
-    raise AssertionError("nothing to pick up")
-
-
 def _lifted(world: KitchenWorld, oid: str, metres: float) -> dict:
     state = world.get_state()
     state["bodies"][oid]["position"][2] += metres
@@ -105,32 +94,3 @@ def test_a_cached_world_follows_an_object_moved_a_millimetre(request, world_fact
     assert changed > 0
     for cell in blocked:
         assert world.collides(cell) == fresh.collides(cell), cell
-
-
-def _first_drop(world: KitchenWorld) -> Pose:
-    for pose in _poses(world):
-        world.pose = pose
-        if world.drop().ok:
-            return pose
-    raise AssertionError("no pose to drop from")
-
-
-def test_a_drop_answered_from_the_cache_lands_where_physics_puts_it(request, world_factory):
-    world = cached(request, "grab-apple")
-    oid = _holding(world)
-    start = world.get_state()
-    drop_pose = _first_drop(world)
-    world.set_state(start)
-    # Lift an object far from the drop by a millimetre: another world, but the same drop.
-    drop_xy = np.array(world.cell_xy(drop_pose.cell))
-    other = next(k for k in world._movable
-                 if k != oid and np.abs(world.objects[k].center[:2] - drop_xy).max() > 1.5)
-    state = _lifted(world, other, 0.001)
-    state["pose"] = list(drop_pose)
-    world.set_state(state)
-    hits = world.cache_stats()["drops"].hits
-    assert world.drop().ok and world.cache_stats()["drops"].hits == hits + 1
-    fresh = world_factory("grab-apple")
-    fresh.set_state(state)
-    assert fresh.drop().ok
-    assert world.get_state() == fresh.get_state()

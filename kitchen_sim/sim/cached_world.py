@@ -9,12 +9,10 @@ A world that differs only by an object moved elsewhere, or held, asks PyBullet n
 - ``percepts_in_view``: a percept without the held object, by pose, doors and the bodies that may be in
   view; it is given a token (`kitchen_sim.core.visibility.Percept.token`), so an env can cache what
   it derives from the percept under that token.
-- ``sightings``: the distance one object is seen at (`kitchen_sim.sim.sightlines`), by pose, the
-  object's place, the doors and the bodies near the rays to it: a percept that must be recomputed
-  casts only the rays a moved object can change. ``static_lines`` keeps the sight lines to the
-  objects that never move, per pose.
+- ``static_lines``: the sight lines to the objects that never move, per pose
+  (`kitchen_sim.sim.sightlines`); a percept that must be recomputed builds only the lines to the
+  movable objects in view.
 - ``collisions``: whether the robot collides at a cell, by cell, doors and the bodies in its footprint.
-- ``drops``: where a released object settles, by pose, object, doors and the bodies in its column.
 - ``geometry``: what a geometry's bodies give the queries above (tokens, boxes, sample points).
 - ``reachable``: the reachable cells, by geometry.
 
@@ -28,31 +26,25 @@ import itertools
 from typing import Any
 
 from kitchen_sim.core.mdp import Pose
-from kitchen_sim.core.regions import Box, in_view_volume, overlapping, shifted
+from kitchen_sim.core.regions import in_view_volume, overlapping, shifted
 from kitchen_sim.core.visibility import Percept
 from kitchen_sim.sim.bodies import RAY_MASK
 from kitchen_sim.sim.cache import CacheStats
 from kitchen_sim.sim.sightlines import RAY_OVERSHOOT, SightLines, TargetSet, cast_rays, sight_lines
-from kitchen_sim.sim.world import ORDER, KitchenWorld, Release, WorldObject
+from kitchen_sim.sim.world import ORDER, KitchenWorld
 
 LIMITS = {
     "percepts": 200_000,
     "percepts_in_view": 200_000,
-    "sightings": 1_000_000,
     "static_lines": 20_000,
     "collisions": 200_000,
-    "drops": 50_000,
     "geometry": 50_000,
     "reachable": 1_000,
 }
 """Each cache's most entries: far above what a long random run on a bundled kitchen fills."""
 
-_UNKNOWN = object()
-"""Marks an object whose sighting is not cached yet."""
-
-
 class CachedWorld(KitchenWorld):
-    """A `KitchenWorld` whose percepts, collisions, drops and reachable cells are cached (module docstring).
+    """A `KitchenWorld` whose percepts, collisions and reachable cells are cached (module docstring).
 
     Args:
         kitchen: A bundled kitchen name, a spec path, or a compiled scene directory.
@@ -65,10 +57,8 @@ class CachedWorld(KitchenWorld):
         new = self.caches.new
         self._percepts = new("percepts", LIMITS["percepts"])
         self._percepts_in_view = new("percepts_in_view", LIMITS["percepts_in_view"])
-        self._sightings = new("sightings", LIMITS["sightings"])
         self._static_lines = new("static_lines", LIMITS["static_lines"])
         self._collisions = new("collisions", LIMITS["collisions"])
-        self._drops = new("drops", LIMITS["drops"])
         self._geometry = new("geometry", LIMITS["geometry"])
         self._reachable = new("reachable", LIMITS["reachable"])
         # Never reset, so a token is never reused for another percept, even across invalidate_caches.
@@ -168,23 +158,17 @@ class CachedWorld(KitchenWorld):
         return base if self.held is None else self._with_held(base, next(self._tokens))
 
     def _sightings_from(self, pose: Pose, at: tuple[int, ...], near: tuple[int, ...]) -> Percept:
-        """What is visible from a pose, leaving out the held object, casting only the rays not cached.
+        """What is visible from a pose, leaving out the held object.
 
         ``near`` holds the tokens of the movable bodies that may be in view; no other body can meet a
         ray. A query is counted when PyBullet casts at least one ray.
         """
         eye = self.eye(pose)
         lines = self._lines_from(pose, at, eye, near)
-        bodies = tuple(body for body in self._bodies if body[0] in near)
-        doors = self._doors_sig
-        keys = [(at, line.key, doors, overlapping(bodies, line.box)) for line in lines]
-        seen: list[Any] = [self._sightings.get(key, _UNKNOWN) for key in keys]
-        asked = [k for k, d in enumerate(seen) if d is _UNKNOWN]
-        if asked:
+        seen: list[Any] = []
+        if lines:
             self.queries["percept"] += 1
-            cast = cast_rays(self._client, eye, [lines[k] for k in asked], RAY_MASK)
-            for k, d in zip(asked, cast, strict=True):
-                seen[k] = self._sightings.put(keys[k], d)
+            seen = list(cast_rays(self._client, eye, lines, RAY_MASK))
         return self._sighted(lines, seen)
 
     def _lines_from(self, pose: Pose, at: tuple[int, ...], eye: Any, near: tuple[int, ...]) -> list[SightLines]:
@@ -201,12 +185,3 @@ class CachedWorld(KitchenWorld):
         targets = TargetSet([t for t in self._movable_targets if t.key in near])
         lines = [line for line in sight_lines(camera, eye, heading, targets) if line is not None]
         return sorted((*static, *lines), key=ORDER) if lines else list(static)
-
-    # -- actions -------------------------------------------------------------------------------
-
-    def _release(self, obj: WorldObject, tx: float, ty: float, region: Box) -> Release:
-        key = (tuple(self.pose), obj.id, self._doors_sig, overlapping(self._bodies, region))
-        hit = self._drops.get(key)
-        if hit is None:
-            hit = self._drops.put(key, super()._release(obj, tx, ty, region))
-        return hit
