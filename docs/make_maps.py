@@ -1,7 +1,7 @@
 """Regenerate the README's pictures: python docs/make_maps.py.
 
-It draws each bundled kitchen's map with its optimal plan, and re-records the trained policy's
-fridge-apple episode (GIF and map) by replaying the actions that policy took.
+It draws each bundled kitchen's map with its optimal plan, one generated kitchen's, and re-records
+the trained policy's fridge-apple episode (GIF and map) by replaying the actions that policy took.
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from kitchen_sim.core.actions import Actions
 from kitchen_sim.env.kitchen_env import KitchenEnv
 from kitchen_sim.episodes.record import record_episode
 from kitchen_sim.episodes.run import planner_policy
+from kitchen_sim.generate.generator import generate_kitchen
 from kitchen_sim.media.maps import draw_map
 from kitchen_sim.planner.search import plan
 from kitchen_sim.scenes import KITCHEN_NAMES
@@ -38,6 +39,25 @@ def draw_kitchens() -> None:
         draw_map(world, OUT / f"{name}.png", optimal=result.poses, goal_types=goals, title=title)
         world.close()
         print(OUT / f"{name}.png")
+
+
+GENERATED = (3, 3)
+"""The seed and index of the generated kitchen the README shows: an L-shaped room, the fridge out of sight."""
+
+
+def draw_generated() -> None:
+    """Draw one generated kitchen with its optimal path, as ``kitchen-sim scene show`` does."""
+    kitchen = generate_kitchen(*GENERATED)
+    with tempfile.TemporaryDirectory() as tmp:
+        spec = Path(tmp) / f"{kitchen.name}.toml"
+        spec.write_text(kitchen.text)
+        world = KitchenWorld(spec)
+        title = (f"{kitchen.name} ({kitchen.family}, {kitchen.shape}): {kitchen.reachable_cells} reachable cells, "
+                 f"optimal plan {kitchen.optimal_actions} actions")
+        draw_map(world, OUT / "generated-kitchen.png", optimal=plan(str(spec)).poses,
+                 goal_types=[goal for _, goal in kitchen.task], title=title)
+        world.close()
+    print(OUT / "generated-kitchen.png")
 
 
 def record_policy_episode() -> None:
@@ -69,6 +89,7 @@ def record_policy_episode() -> None:
 def main() -> None:
     """Redraw every picture the README shows."""
     draw_kitchens()
+    draw_generated()
     record_policy_episode()
 
 
