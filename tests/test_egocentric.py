@@ -119,9 +119,13 @@ def test_patch_and_visited_memory(tmp_path: Path) -> None:
         env.close()
 
 
-def test_a_translated_kitchen_gives_equal_observations(tmp_path: Path) -> None:
-    envs = [KitchenEnv(str(_kitchen(tmp_path / f"{k}.toml", ox, oy)), obs_mode="egocentric")
-            for k, (ox, oy) in enumerate([(0.0, 0.0), (1.25, -2.5)])]
+# The second case puts the apple's centre on a half cell and shifts by an odd number of cells, where
+# rounding halves to even would bin the remembered apple a cell off.
+@pytest.mark.parametrize(("apple", "shift"), [((0.75, 0.25), (1.25, -2.5)), ((0.375, 0.125), (0.25, 0.0))])
+def test_a_translated_kitchen_gives_equal_observations(tmp_path: Path, apple: tuple[float, float],
+                                                         shift: tuple[float, float]) -> None:
+    envs = [KitchenEnv(str(_kitchen(tmp_path / f"{k}.toml", ox, oy, apple=apple)), obs_mode="egocentric")
+            for k, (ox, oy) in enumerate([(0.0, 0.0), shift])]
     try:
         rng = np.random.default_rng(3)
         first = [env.reset(seed=0)[0] for env in envs]

@@ -15,6 +15,7 @@ offset of the last one seen. `index_table("egocentric")` names every index.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from typing import NamedTuple
 
@@ -200,7 +201,7 @@ class EgoMemory:
         self.visited.add(cell)
         nearest: dict[str, tuple[float, float, float]] = {}
         for otype, ci, cj, distance in seen:
-            self.seen.setdefault(otype, set()).add((round(ci), round(cj)))
+            self.seen.setdefault(otype, set()).add((_nearest_cell(ci), _nearest_cell(cj)))
             if otype not in nearest or (distance, ci, cj) < nearest[otype]:
                 nearest[otype] = (distance, ci, cj)
         for otype, (_, ci, cj) in nearest.items():
@@ -402,3 +403,13 @@ def _egocentric_table() -> list[tuple[int, str]]:
              (EGO_LAST_GOAL_OFFSET + 1, "memory: last seen sub-goal object, cells ahead (clipped to +-16)"),
              (EGO_LAST_GOAL_OFFSET + 2, "memory: last seen sub-goal object, cells left (clipped to +-16)")]
     return rows
+
+
+def _nearest_cell(coordinate: float) -> int:
+    """The cell nearest a fractional cell coordinate, halves rounded up.
+
+    Not `round`, which rounds halves to even: an object on a half cell would then land a cell
+    nearer or farther from the robot depending on where the whole layout sits. Six decimals absorb
+    the float noise of a body's pose, so a layout shifted by whole cells bins the same way.
+    """
+    return math.floor(round(coordinate, 6) + 0.5)
