@@ -185,3 +185,16 @@ def test_training_keeps_its_plans_and_evaluation_judges_by_them(searches, tmp_pa
                   tuple(Pose(0, 0, 0) for _ in range(9)), 0)
     assert store.write_plan(path, longer, key)
     assert evaluate_run(run, episodes=False)["kitchens"][0]["optimal_actions"] == 8
+
+
+def test_the_code_digest_covers_the_code_that_makes_the_mdp_and_not_its_presentation(monkeypatch):
+    import kitchen_sim.planner.store as store
+
+    hashed: list = []
+    monkeypatch.setattr(store, "_hash_files", lambda digest, root, paths: hashed.extend(paths))
+    store._code_digest.__wrapped__()
+    names = {str(p.relative_to(store._PACKAGE)) for p in hashed if p.is_relative_to(store._PACKAGE)}
+    # The world reads door swings and grid points from the compiler, so it counts as MDP code.
+    assert {"authoring/compiler.py", "scenes.py", "sim/world.py", "env/kitchen_env.py", "planner/search.py",
+            "core/mdp.py"} <= names
+    assert not {n for n in names if n.startswith(("cli/", "media/", "episodes/", "generate/"))}

@@ -46,8 +46,9 @@ MDP_PARAMETERS = EnvConfig.TRANSITION_FIELDS
 RUN_PLANS = "plans"
 """The directory of a run that holds the plans it was trained against, one ``<kitchen>.json`` each."""
 _PACKAGE = Path(__file__).resolve().parent.parent
-_MDP_PACKAGES = ("core", "sim", "env", "planner")
-"""The subpackages whose code makes the MDP; the CLI, media and episodes only present its answers."""
+_MDP_CODE = ("core", "authoring", "scenes.py", "sim", "env", "planner")
+"""The subpackages and modules whose code makes the MDP (the world reads door swings and grid points
+from the compiler); the checks, generator, media, episodes and CLI only use or present its answers."""
 
 
 def cache_dir() -> Path:
@@ -71,10 +72,11 @@ def _hash_files(digest: Any, root: Path, paths: Sequence[Path]) -> None:
 def _code_digest() -> str:
     """The digest of what the MDP is made of besides the scene: the simulator's modules, the robot and PyBullet.
 
-    Editing a module outside `_MDP_PACKAGES` keeps the cache.
+    Editing code outside `_MDP_CODE` keeps the cache.
     """
     digest = hashlib.sha256()
-    _hash_files(digest, _PACKAGE, [f for name in _MDP_PACKAGES for f in (_PACKAGE / name).glob("*.py")])
+    paths = [_PACKAGE / name for name in _MDP_CODE]
+    _hash_files(digest, _PACKAGE, [f for path in paths for f in ([path] if path.suffix else path.glob("*.py"))])
     robot = assets_dir() / "robot"
     _hash_files(digest, robot, list(robot.rglob("*")))
     digest.update(metadata.version("pybullet").encode())
