@@ -21,3 +21,11 @@ def test_ruff_is_clean():
     result = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", str(ROOT)],
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stdout[-3000:]
+
+
+def test_the_command_line_starts_without_the_heavy_optional_packages():
+    # Only the commands that draw, compile or train load these (each a function-local import).
+    code = ("import sys, kitchen_sim.cli as cli; cli.build_parser(); "
+            "print(sorted(m for m in ('matplotlib', 'torch', 'trimesh', 'imageio') if m in sys.modules))")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert result.stdout.strip() == "[]", result.stderr[-2000:]

@@ -19,7 +19,6 @@ from kitchen_sim.core.files import check_writable, write_text_atomically
 from kitchen_sim.generate.families import FAMILIES
 from kitchen_sim.generate.generator import Options, generate, kitchen_name
 from kitchen_sim.generate.layout import SHAPES
-from kitchen_sim.media.maps import draw_map
 from kitchen_sim.planner.search import DEFAULT_MAX_STATES, PlanningError, plan
 from kitchen_sim.sim.world import KitchenWorld
 
@@ -168,6 +167,9 @@ def show_command(args: argparse.Namespace) -> int:
             cells = len(world.reachable_cells())
             title = f"{spec.name}: {cells} reachable cells" + (
                 f", optimal plan {optimal.length} actions" if optimal else "")
+            # Imported here to defer matplotlib, about a second of start-up that only maps need.
+            from kitchen_sim.media.maps import draw_map
+
             draw_map(world, args.out, optimal=optimal.poses if optimal else (),
                      goal_types=[g.object for g in spec.task], title=title)
         finally:

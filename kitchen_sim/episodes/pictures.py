@@ -13,7 +13,6 @@ from kitchen_sim.core.files import check_writable, write_bytes_atomically
 from kitchen_sim.core.mdp import Pose
 from kitchen_sim.env.config import EnvConfig
 from kitchen_sim.env.kitchen_env import KitchenEnv
-from kitchen_sim.media.maps import draw_map
 from kitchen_sim.media.render import check_video_path, write_video
 from kitchen_sim.planner.search import PlanningError, plan
 
@@ -95,6 +94,9 @@ def draw_episode_map(env: KitchenEnv, episode: dict[str, Any], out: str | os.Pat
     title = (f"{episode['kitchen']} ({source}): {'success' if summary['success'] else 'no success'}, "
              f"{summary['actions']} actions, {summary['fails']} fails"
              + (f"; optimal {len(optimal) - 1}" if optimal else ""))
+    # Imported here to defer matplotlib, about a second of start-up that only maps need.
+    from kitchen_sim.media.maps import draw_map
+
     data = draw_map(env.world, None, path=path, failures=failures, optimal=optimal,
                     goal_types=sorted({g.object_type for g in env.task}), title=title)
     return write_bytes_atomically(out, data)
