@@ -87,6 +87,15 @@ def test_a_narrower_range_is_kept() -> None:
     assert 15 <= kitchen.optimal_actions <= 17
 
 
+def test_the_regenerate_hint_in_a_spec_regenerates_it(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    kitchen = generate_kitchen(11, 0, Options(families=("far",), optimal=(15, 17)))
+    hint = next(line for line in kitchen.text.splitlines() if "kitchen-sim scene generate" in line)
+    argv = hint.split("kitchen-sim ", 1)[1].split()
+    assert main([*argv, "--out", str(tmp_path)]) == 0
+    capsys.readouterr()
+    assert (tmp_path / f"{kitchen.name}.toml").read_text() == kitchen.text
+
+
 def test_scene_generate_writes_the_specs_and_lists_them(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                          seed_a: list[Generated]) -> None:
     out = tmp_path / "kitchens"
