@@ -1,10 +1,12 @@
 """agent: the Double-DQN learner for kitchen_sim (needs torch; kitchen_sim itself does not).
 
 The modules, each with one job: `config` (the run's dataclass), `qnetwork`, `replay_buffer`,
-`targets` (the pure Double-DQN target and loss), `learner` (acting and one gradient step),
-`train` (the per-kitchen and multitask protocols), `checkpoint`, `policy`, `evaluate`, `plots`
-and `cli` (the ``train`` and ``evaluate`` commands). Torch is the ``train`` extra; `config`,
-`rundir` and `cli` import without it, so the commands can say what to install.
+`nstep` (n-step returns into the buffer), `targets` (the pure Double-DQN target and loss),
+`learner` (acting and one gradient step), `stopping` (patience, plateaus, restarts), `train` (the
+per-kitchen and multitask protocols), `rundir` (a run directory's files), `checkpoint`, `policy`,
+`evaluate`, `plots`, `throughput` (timing training) and `cli` (the ``train`` and ``evaluate``
+commands, and run policies for ``record``). Torch is the ``train`` extra; `config`, `rundir` and
+`cli` import without it, so the commands can say what to install.
 """
 
 from __future__ import annotations

@@ -49,3 +49,21 @@ def test_without_the_learner_bench_refuses_to_time_it_before_timing_anything(mon
     monkeypatch.setattr(world_commands, "run_env_bench", lambda **kwargs: pytest.fail("the env was timed first"))
     assert main(["bench", "--learner-steps", "10"]) == 2
     assert "bench --learner-steps needs the learner" in capsys.readouterr().err
+
+
+def test_a_broken_extension_is_left_out_with_a_warning_and_the_rest_still_runs(tmp_path, monkeypatch, capsys):
+    class Broken:
+        name, value = "broken", "no_such_module.cli"
+
+        def load(self):
+            raise ImportError("no module named 'no_such_module'")
+
+    extensions.extensions.cache_clear()
+    monkeypatch.setattr(extensions, "metadata", SimpleNamespace(entry_points=lambda group: [Broken()]))
+    try:
+        assert main(["scene", "new", "x", "--out", str(tmp_path / "x.toml")]) == 0
+    finally:
+        extensions.extensions.cache_clear()
+    warnings = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert warnings == ["kitchen-sim: warning: extension 'broken' (no_such_module.cli) failed to load: "
+                        "ImportError: no module named 'no_such_module'"]

@@ -15,6 +15,7 @@ This project's ``agent`` package is one such module (see ``pyproject.toml``).
 from __future__ import annotations
 
 import functools
+import sys
 from importlib import metadata
 from types import ModuleType
 from typing import Any
@@ -29,11 +30,20 @@ GROUP = "kitchen_sim.cli"
 def extensions() -> tuple[ModuleType, ...]:
     """Load every installed extension module, in the entry points' name order.
 
+    One that fails to import is left out with a one-line warning on stderr, so the simulator's own
+    commands still run.
+
     Returns:
         The modules.
     """
-    points = sorted(metadata.entry_points(group=GROUP), key=lambda point: point.name)
-    return tuple(point.load() for point in points)
+    loaded = []
+    for point in sorted(metadata.entry_points(group=GROUP), key=lambda point: point.name):
+        try:
+            loaded.append(point.load())
+        except Exception as exc:  # noqa: BLE001 - a broken extension must not take the simulator's commands down
+            print(f"kitchen-sim: warning: extension {point.name!r} ({point.value}) failed to load: "
+                  f"{type(exc).__name__}: {exc}", file=sys.stderr)
+    return tuple(loaded)
 
 
 def provider(hook: str, purpose: str) -> Any:
