@@ -106,8 +106,9 @@ def test_scene_generate_writes_the_specs_and_lists_them(tmp_path: Path, capsys: 
     assert [k["name"] for k in doc["kitchens"]] == ["gen-11-0000", "gen-11-0001"]
     assert [k["family"] for k in doc["kitchens"]] == ["close", "medium"]
     for entry in doc["kitchens"]:
-        # Kitchen k depends on its family, not on the other families asked for.
-        assert Path(entry["spec"]).read_text() == seed_a[entry["index"]].text
+        # Kitchen k depends on its family, not on the other families asked for (its comment's
+        # regenerate hint names them, so only the spec itself is compared).
+        assert tomllib.loads(Path(entry["spec"]).read_text()) == tomllib.loads(seed_a[entry["index"]].text)
         assert entry["optimal_actions"] > 0 and entry["reachable_cells"] > 0
     assert main(argv) == 2
     assert "exist (pass --overwrite" in capsys.readouterr().err
