@@ -8,7 +8,6 @@ start (a warning).
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Iterable, Iterator, Mapping
 from pathlib import Path
 from typing import Any
@@ -17,8 +16,8 @@ from kitchen_sim.authoring.catalogue import CATALOGUE
 from kitchen_sim.authoring.compiler import OPEN_ANGLE, swing_angles
 from kitchen_sim.authoring.spec import Problem, SceneSpec
 from kitchen_sim.authoring.static_checks import TOLERANCE, Box, metres, object_field, outside_room
+from kitchen_sim.core.cells import cells_inside, connected_parts
 from kitchen_sim.core.mdp import GRID
-from kitchen_sim.core.outline import point_in_outline
 from kitchen_sim.sim.bullet import pybullet
 from kitchen_sim.sim.world import PARK, KitchenWorld
 
@@ -188,27 +187,10 @@ def _check_floor_split(spec: SceneSpec, world: Any, earlier: list[Problem]) -> l
     # A start outside the room would flood-fill the unbounded outside, so it is not attempted.
     if any(p.field == "robot.start" for p in earlier):
         return []
-    outline = spec.room.outline
-    xs = [p[0] for p in outline]
-    ys = [p[1] for p in outline]
-    cells = [(i, j) for i in range(math.floor(min(xs) / GRID), math.ceil(max(xs) / GRID) + 1)
-             for j in range(math.floor(min(ys) / GRID), math.ceil(max(ys) / GRID) + 1)
-             if point_in_outline(outline, i * GRID, j * GRID)]
-    free = {cell for cell in cells if not world.collides_static(cell)}
-    reachable = world.flood_fill(world.collides_static)
-    stranded = free - reachable
+    free = {cell for cell in cells_inside(spec.room.outline) if not world.collides_static(cell)}
+    stranded = free - world.flood_fill(world.collides_static)
     problems = []
-    while stranded:
-        seed = min(stranded)
-        part = {seed}
-        queue = deque([seed])
-        while queue:
-            i, j = queue.popleft()
-            for nxt in ((i + 1, j), (i - 1, j), (i, j + 1), (i, j - 1)):
-                if nxt in stranded and nxt not in part:
-                    part.add(nxt)
-                    queue.append(nxt)
-        stranded -= part
+    for part in connected_parts(stranded):
         cx = sum(i for i, _ in part) / len(part) * GRID
         cy = sum(j for _, j in part) / len(part) * GRID
         problems.append(Problem("room", f"the floor is split: {len(part)} free cell{'s' if len(part) > 1 else ''} "

@@ -12,19 +12,17 @@ has the last word: the estimate only picks the start poses worth planning from.
 from __future__ import annotations
 
 import heapq
-from collections import deque
 from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 
 from kitchen_sim.core.actions import Actions
+from kitchen_sim.core.cells import Cell, cells_inside, connected_parts
 from kitchen_sim.core.mdp import GRID, Pose
-from kitchen_sim.core.outline import point_in_outline
 from kitchen_sim.core.visibility import HEADING_VECTORS, Percept
 from kitchen_sim.core.vocabulary import CAPABILITY_OF
 from kitchen_sim.sim.world import KitchenWorld
 
-Cell = tuple[int, int]
 NEAR_MARGIN = 0.5
 """Metres beyond the reach distance within which a pose is tried as one to act from (the eye can sit
 ahead of the cell's centre)."""
@@ -39,25 +37,8 @@ def floor_parts(world: KitchenWorld) -> list[frozenset[Cell]]:
     Returns:
         The connected parts, largest first (ties by their least cell).
     """
-    outline = world.manifest["outline"]
-    xs, ys = [p[0] for p in outline], [p[1] for p in outline]
-    free = {(i, j) for i in range(round(min(xs) / GRID), round(max(xs) / GRID) + 1)
-            for j in range(round(min(ys) / GRID), round(max(ys) / GRID) + 1)
-            if point_in_outline(outline, i * GRID, j * GRID) and not world.collides((i, j))}
-    parts = []
-    while free:
-        seed = min(free)
-        part = {seed}
-        queue = deque([seed])
-        while queue:
-            i, j = queue.popleft()
-            for di, dj in HEADING_VECTORS:
-                nxt = (i + di, j + dj)
-                if nxt in free and nxt not in part:
-                    part.add(nxt)
-                    queue.append(nxt)
-        free -= part
-        parts.append(frozenset(part))
+    free = [cell for cell in cells_inside(world.manifest["outline"]) if not world.collides(cell)]
+    parts = connected_parts(free)
     return sorted(parts, key=lambda p: (-len(p), min(p)))
 
 
