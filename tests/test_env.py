@@ -424,7 +424,7 @@ def test_cached_env_matches_physics_on_every_step_of_a_long_random_run(name):
             cached.reset()
             fresh.reset()
     if small:
-        stats = cached.world.cache_stats()
+        stats = cached.world.caches.stats()
         assert all(s.size <= 50 for s in stats.values())
         assert stats["transitions"].evictions > 0 and stats["percepts"].evictions > 0
     cached.close()

@@ -577,15 +577,15 @@ def test_a_caching_world_counts_its_hits_and_misses_and_stays_within_its_bounds(
     fresh = world_factory("grab-apple")
     poses = list(_poses(world))[:40]
     first = [world.percept(p) for p in poses]
-    stats = world.cache_stats()["percepts"]
+    stats = world.caches.stats()["percepts"]
     assert (stats.hits, stats.misses, stats.size) == (0, len(poses), len(poses))
     assert [world.percept(p) for p in poses] == first
-    assert world.cache_stats()["percepts"].hits == len(poses)
+    assert world.caches.stats()["percepts"].hits == len(poses)
     for table in world.caches:
         world.caches[table].resize(5)
     assert [world.percept(p) for p in poses[::-1]] == [fresh.percept(p) for p in poses[::-1]]
-    assert all(s.size <= 5 for s in world.cache_stats().values())
-    assert world.cache_stats()["percepts"].evictions > 0
+    assert all(s.size <= 5 for s in world.caches.stats().values())
+    assert world.caches.stats()["percepts"].evictions > 0
 
 
 def test_invalidate_caches_makes_a_caching_world_ask_pybullet_again(request):
@@ -598,6 +598,6 @@ def test_invalidate_caches_makes_a_caching_world_ask_pybullet_again(request):
     pybullet.resetBasePositionAndOrientation(walled.room, (50, 50, 0), (0, 0, 0, 1), physicsClientId=walled.client)
     world.invalidate_caches()
     walled.invalidate_caches()
-    assert world.cache_stats()["percepts"].size == walled.cache_stats()["collisions"].size == 0
+    assert world.caches.stats()["percepts"].size == walled.caches.stats()["collisions"].size == 0
     assert "sink" in [s.object_id for s in world.percept(pose).visible]
     assert not walled.collides((0, 10))

@@ -14,7 +14,7 @@ from gymnasium import spaces
 
 from kitchen_sim.core.actions import ACTIONS, Actions, to_action
 from kitchen_sim.core.mdp import GRID, START_MODES, Pose
-from kitchen_sim.core.visibility import HEADING_VECTORS, Percept
+from kitchen_sim.core.visibility import HEADING_VECTORS, Percept, Sighting
 from kitchen_sim.core.vocabulary import CAPABILITY_OF
 from kitchen_sim.env.config import RENDER_MODES, EnvConfig
 from kitchen_sim.env.encoding import (
@@ -82,6 +82,11 @@ _SIGNATURE, _SUBGOAL = 3, 4
 """Where a state key (`KitchenEnv._state_key`) holds the world signature and the sub-goal."""
 _NAMES = tuple(a.name for a in ACTIONS)
 """Action names by index: an Enum's ``name`` is a Python-level property."""
+def _nearest(fits: list[Sighting]) -> str:
+    """The ``nearest`` rule: the object nearest the centre of view, then the closest, then by id."""
+    return min(fits, key=lambda s: (s.angle, s.distance, s.object_id)).object_id
+
+
 _VERB = {Actions.PickupObject: "pick up", Actions.OpenObject: "open", Actions.CloseObject: "close",
          Actions.ToggleObjectOn: "toggle on", Actions.ToggleObjectOff: "toggle off"}
 
@@ -203,13 +208,14 @@ class KitchenEnv(gymnasium.Env):
         self.reward_mode = config.reward
         self.gamma = config.gamma
         self.obs_mode = config.obs_mode
-        self.world = (CachedWorld if cache else KitchenWorld)(
-            config.scene, fov=fov, visibility_distance=visibility_distance, reach_distance=reach_distance)
+        self.world = (CachedWorld if config.cache else KitchenWorld)(
+            config.scene, fov=config.fov, visibility_distance=config.visibility_distance,
+            reach_distance=config.reach_distance)
         self.interaction_target = config.interaction_target
-        self.cache = cache
+        self.cache = config.cache
         # Only the deterministic target rule has transitions that can be replayed from a table.
-        self._replayable = cache and interaction_target == "nearest"
-        self.render_mode = render_mode
+        self._replayable = config.cache and config.interaction_target == "nearest"
+        self.render_mode = config.render_mode
         raw_task = config.task or [(g["action"], g["object"]) for g in self.world.manifest["task"]]
         self._task: tuple[SubGoal, ...] = tuple(SubGoal(to_action(a), t) for a, t in raw_task)
         for k, goal in enumerate(self.task):
@@ -232,7 +238,7 @@ class KitchenEnv(gymnasium.Env):
         self._steps = caches.new("transitions", CACHE_LIMITS["transitions"]) if self._replayable else None
         # Observations, under a percept's token (`CachedWorld`), the switches and the sub-goal; in
         # egocentric mode only the part that is a function of the state, under the state key.
-        self._obs = caches.new("observations", CACHE_LIMITS["observations"]) if cache else None
+        self._obs = caches.new("observations", CACHE_LIMITS["observations"]) if config.cache else None
         # The egocentric mode's episode memory: not a function of the state, so never cached.
         self._memory = EgoMemory() if self.obs_mode == "egocentric" else None
         self._last_view: tuple[Percept | None, int, _View | None] = (None, -1, None)
@@ -499,29 +505,29 @@ class KitchenEnv(gymnasium.Env):
             return world.set_door(target, a is Actions.OpenObject)
         return world.toggle(target, a is Actions.ToggleObjectOn)
 
-    def _choose_target(self, a: Actions, percept: Percept) -> str | None:
+    def _fitting(self, a: Actions, percept: Percept) -> list[Sighting]:
+        """The reachable objects, but the held one, that an interaction can act on, in view order."""
         world = self.world
         reachable = set(percept.reachable)
-        fits = [s for s in percept.visible
-                if s.object_id in reachable and s.object_id != world.held
-                and world.objects[s.object_id].can(a)]
+        return [s for s in percept.visible
+                if s.object_id in reachable and s.object_id != world.held and world.objects[s.object_id].can(a)]
+
+    def _choose_target(self, a: Actions, percept: Percept) -> str | None:
+        fits = self._fitting(a, percept)
         if not fits:
             return None
         if self.interaction_target == "goal":
             goal = self.current_subgoal
             for s in fits:
-                if goal is not None and world.objects[s.object_id].type == goal.object_type:
+                if goal is not None and self.world.objects[s.object_id].type == goal.object_type:
                     return s.object_id
             return fits[int(self.np_random.integers(len(fits)))].object_id
-        return min(fits, key=lambda s: (s.angle, s.distance, s.object_id)).object_id
+        return _nearest(fits)
 
     def _nearest_target(self, a: Actions, percept: Percept) -> str | None:
         """The object the ``nearest`` rule would act on (with either rule: no random draw)."""
-        world = self.world
-        reachable = set(percept.reachable)
-        fits = [s for s in percept.visible
-                if s.object_id in reachable and s.object_id != world.held and world.objects[s.object_id].can(a)]
-        return min(fits, key=lambda s: (s.angle, s.distance, s.object_id)).object_id if fits else None
+        fits = self._fitting(a, percept)
+        return _nearest(fits) if fits else None
 
     def _reward(self, outcome: Outcome, completed: bool, percept: Percept, before: float) -> float:
         if self.reward_mode == "potential":

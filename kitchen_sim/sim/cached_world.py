@@ -29,7 +29,6 @@ from kitchen_sim.core.mdp import Pose
 from kitchen_sim.core.regions import in_view_volume, overlapping, shifted
 from kitchen_sim.core.visibility import Percept
 from kitchen_sim.sim.bodies import RAY_MASK
-from kitchen_sim.sim.cache import CacheStats
 from kitchen_sim.sim.sightlines import RAY_OVERSHOOT, SightLines, TargetSet, cast_rays, sight_lines
 from kitchen_sim.sim.world import ORDER, KitchenWorld
 
@@ -42,6 +41,7 @@ LIMITS = {
     "reachable": 1_000,
 }
 """Each cache's most entries: far above what a long random run on a bundled kitchen fills."""
+
 
 class CachedWorld(KitchenWorld):
     """A `KitchenWorld` whose percepts, collisions and reachable cells are cached (module docstring).
@@ -63,10 +63,6 @@ class CachedWorld(KitchenWorld):
         self._reachable = new("reachable", LIMITS["reachable"])
         # Never reset, so a token is never reused for another percept, even across invalidate_caches.
         self._tokens = itertools.count()
-
-    def cache_stats(self) -> dict[str, CacheStats]:
-        """Return every cache's counts by name, an env's included (`KitchenWorld.caches`)."""
-        return self.caches.stats()
 
     # -- geometry -------------------------------------------------------------------------------
 
