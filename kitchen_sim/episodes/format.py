@@ -14,7 +14,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
-import math
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -25,6 +24,7 @@ import numpy as np
 from kitchen_sim.core.actions import ACTIONS
 from kitchen_sim.core.errors import EpisodeError
 from kitchen_sim.core.files import write_text_atomically
+from kitchen_sim.core.manifest import is_number
 from kitchen_sim.core.mdp import START_MODES
 from kitchen_sim.env.config import EnvConfig
 
@@ -189,10 +189,6 @@ def _is_int(value: Any) -> bool:
     return isinstance(value, int) and not isinstance(value, bool)
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def _is_str_or_none(value: Any) -> bool:
     return value is None or isinstance(value, str)
 
@@ -218,7 +214,7 @@ _STEP_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "target": (_is_str_or_none, "an object id or null"),
     "failed": (lambda v: isinstance(v, bool), "true or false"),
     "fail_reason": (_is_str_or_none, "a string or null"),
-    "reward": (_is_number, "a finite number"),
+    "reward": (is_number, "a finite number"),
     "terminated": (lambda v: isinstance(v, bool), "true or false"),
     "truncated": (lambda v: isinstance(v, bool), "true or false"),
     **_PERCEPT_CHECKS,
@@ -245,11 +241,11 @@ _ENV_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
     "scene": (lambda v: isinstance(v, str) and bool(v), "a kitchen name or spec path"),
     "obs_mode": (lambda v: isinstance(v, str), "an observation mode name"),
     "interaction_target": (lambda v: isinstance(v, str), "a target rule name"),
-    "fov": (_is_number, "a number of degrees"),
-    "visibility_distance": (_is_number, "a number of metres"),
-    "reach_distance": (_is_number, "a number of metres"),
+    "fov": (is_number, "a number of degrees"),
+    "visibility_distance": (is_number, "a number of metres"),
+    "reach_distance": (is_number, "a number of metres"),
     "reward": (lambda v: isinstance(v, str), "a reward mode name"),
-    "gamma": (_is_number, "a discount in (0, 1]"),
+    "gamma": (is_number, "a discount in (0, 1]"),
 }
 
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from kitchen_sim.authoring.builder import Kitchen
+from kitchen_sim.authoring.catalogue import CATALOGUE
 from kitchen_sim.core.mdp import GRID
 from kitchen_sim.core.vocabulary import TYPE_INFO
 
@@ -61,7 +62,6 @@ _WALL_KINDS: dict[str, tuple[tuple[float, ...], float, float]] = {
 }
 _NORMAL_FACING = {(0, 1): "north", (1, 0): "east", (0, -1): "south", (-1, 0): "west"}
 _SURFACE_KINDS = ("counter", "island", "table", "stove")
-_OPENABLE = ("fridge", "cabinet")
 
 
 @dataclass(frozen=True)
@@ -360,10 +360,10 @@ def _place_wall_piece(rng: np.random.Generator, floor: _Floor, kind: str, ident:
         starts = np.unique(np.round(np.concatenate([[PIECE_GAP, last], middle]), 3))
         for start in rng.permutation(starts):
             # An openable's closed door is part of its body, so it counts as part of its footprint.
-            rect, keep = _wall_slot(a, b, normal, float(start), width, depth + DOOR_DEPTH * (kind in _OPENABLE))
+            rect, keep = _wall_slot(a, b, normal, float(start), width, depth + DOOR_DEPTH * CATALOGUE[kind].openable)
             if floor.fits(rect, keep):
                 floor.add(rect, keep)
-                hinge = ("left", "right")[int(rng.integers(2))] if kind in _OPENABLE else None
+                hinge = ("left", "right")[int(rng.integers(2))] if CATALOGUE[kind].openable else None
                 body, _ = _wall_slot(a, b, normal, float(start), width, depth)
                 return Piece(ident, kind, _rounded_rect(body), (width, depth, height), _NORMAL_FACING[normal], hinge)
     return None
@@ -532,7 +532,7 @@ def _inner_slots(piece: Piece) -> list[tuple[float, float]]:
 def _add_objects(rng: np.random.Generator, layout: Layout) -> None:
     compact = [t for t in PICKUPABLE if max(TYPE_INFO[t].size[:2]) <= COMPACT]
     types = [compact[int(k)] for k in rng.permutation(len(compact))]
-    containers = [p for p in layout.pieces if p.kind in _OPENABLE]
+    containers = [p for p in layout.pieces if CATALOGUE[p.kind].openable]
     # The types inside are kept apart from those on surfaces, so an object inside is hidden until opened;
     # they are compact ones, which fit two abreast in the narrowest cabinet.
     n_inside = len(containers) + 1
