@@ -33,6 +33,7 @@ from tqdm import tqdm
 from agent.checkpoint import load_checkpoint, save_checkpoint
 from agent.config import TrainConfig, epsilon
 from agent.evaluate import Rollout, evaluate_run, greedy_rollout, is_optimal
+from agent.exploration import CountBonus
 from agent.learner import DoubleDQN
 from agent.nstep import NStepAccumulator
 from agent.plots import write_plots
@@ -126,6 +127,7 @@ class Trainer:
         self.learner: DoubleDQN | None = None
         self.buffer: ReplayBuffer | None = None
         self.nstep: NStepAccumulator | None = None
+        self.bonus = CountBonus(0.0)
 
     # -- the run -------------------------------------------------------------------------------
 
@@ -257,6 +259,7 @@ class Trainer:
         """Start an empty replay buffer and the n-step accumulator that feeds it; return the buffer."""
         self.buffer = ReplayBuffer(self.config.buffer_size, self.obs_dim)
         self.nstep = NStepAccumulator(self.buffer, self.config.n_step, self.config.gamma)
+        self.bonus = CountBonus(self.config.count_bonus)
         return self.buffer
 
     def play_episode(self, index: int, env: KitchenEnv) -> EpisodeResult:
@@ -288,8 +291,8 @@ class Trainer:
             next_obs, env_reward, terminated, _, info = env.step(action)
             actions += 1
             truncated = actions == config.max_steps and not terminated
-            nstep.push(obs, action, env_reward - config.step_cost, next_obs, terminated=terminated,
-                       truncated=truncated)
+            nstep.push(obs, action, env_reward - config.step_cost + self.bonus(next_obs), next_obs,
+                       terminated=terminated, truncated=truncated)
             self.t += 1
             if len(buffer) >= config.learning_starts:
                 learner.update(buffer.sample(config.batch_size, rng))
@@ -352,6 +355,7 @@ class Trainer:
         if self.learner is not None and self.buffer is not None:
             state["learner"] = self.learner.state_dict()
             state["buffer"] = self.buffer.state_dict()
+            state["bonus"] = {k: torch.from_numpy(v) for k, v in self.bonus.state_dict().items()}
         meta = {"kind": STATE_KIND, "config_digest": self.config.digest(), "phase": self.phase, "round": self.round,
                 "t": self.t, **self.stopping.state_dict(), "rows": self.rows,
                 "kitchens": [asdict(k) for k in self.kitchens],
@@ -388,6 +392,8 @@ class Trainer:
                 self.learner = DoubleDQN(self.obs_dim, meta["n_actions"], self.config)
                 self.learner.load_state_dict(state["learner"])
                 self._new_buffer().load_state_dict(state["buffer"])
+                if "bonus" in state:
+                    self.bonus.load_state_dict({k: v.numpy() for k, v in state["bonus"].items()})
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise CheckpointError(f"{path}: does not fit this run ({type(exc).__name__}: {exc})") from exc
         self._truncate_metrics()

@@ -26,28 +26,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from kitchen_sets import kitchen_set
 
 from agent.config import MULTITASK, TUNED, TrainConfig
 from agent.evaluate import evaluate_kitchens
 from agent.train import train
-from kitchen_sim.generate.generator import Options, generate
 
 SINGLE_GOAL = ("close", "medium", "far", "out-of-sight")
-
-
-def kitchens_of(seed: int, count: int, families: tuple[str, ...], folder: Path) -> dict[str, str]:
-    """Generate (or reuse) kitchens 0..count-1 of a seed; return spec path -> family."""
-    folder.mkdir(parents=True, exist_ok=True)
-    index = folder / "index.json"
-    known: dict[str, str] = json.loads(index.read_text()) if index.is_file() else {}
-    if len(known) < count:
-        known = {}
-        for g in generate(seed, count, Options(families=families)):
-            path = folder / f"{g.name}.toml"
-            path.write_text(g.text)
-            known[str(path.resolve())] = g.family
-        index.write_text(json.dumps(known, indent=1))
-    return dict(sorted(known.items())[:count])
 
 
 def bootstrap(values: list[float], rng: np.random.Generator, n: int = 2000) -> tuple[float, float, float]:
@@ -156,8 +141,10 @@ def main() -> None:
     families = tuple(args.families.split(","))
     ns = [int(n) for n in args.ns.split(",")]
     root = Path(args.kitchens_dir)
-    train_all = kitchens_of(args.train_seed, max(ns), families, root / f"seed{args.train_seed}")
-    test = kitchens_of(args.test_seed, args.test_count, families, root / f"seed{args.test_seed}")
+    train_all = {k: m["family"] for k, m in kitchen_set(args.train_seed, max(ns), families,
+                                                        root / f"seed{args.train_seed}").items()}
+    test = {k: m["family"] for k, m in kitchen_set(args.test_seed, args.test_count, families,
+                                                   root / f"seed{args.test_seed}").items()}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results_path = out / "results.json"

@@ -1,0 +1,196 @@
+"""The robustness benchmark (issue #18): does ``kitchen-sim train --kitchens K --seed S`` solve
+kitchens nobody tuned it for?
+
+Two disjoint sets of generated kitchens, of the same task families and shapes, none of them bundled:
+the *tuning* set (generator seed 300), on which defaults may be chosen, and the *judging* set (seed
+400), on which they are only judged. Every kitchen of the chosen set is trained per kitchen, once per
+seed, with each chosen setting:
+
+- ``default``: the command line's defaults, built by ``agent.cli.config_from_args`` from
+  ``train --kitchens K --seed S`` exactly as a user's command is;
+- ``previous``: the command line's defaults before issue #18 (`PREVIOUS`);
+- ``default+FIELD=VALUE,...``: the defaults with some fields changed, for tuning.
+
+A run's verdict comes from the run's own ``eval.json`` (the planner's optimum judges the greedy
+policy's rollout from the fixed start; training never sees it). Results are appended to
+``--out``/results.jsonl as each run ends, so an interrupted benchmark resumes where it stopped;
+the tables are printed from that file (``--report`` prints them without training).
+
+    python benchmarks/robustness.py --set judging --settings default,previous --seeds 0,1,2 --jobs 2
+
+On the 2-core VM the judging set takes about 40 minutes per setting and seed with ``--jobs 2``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import shutil
+import statistics
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+from kitchen_sets import kitchen_set
+
+SETS = {"tuning": 300, "judging": 400}
+"""Generator seed of each kitchen set; the two seeds' kitchens never coincide."""
+
+PREVIOUS: dict[str, Any] = {
+    "reward": "potential", "obs_mode": "goal", "train_start": "alternate", "n_step": 3, "lr": 1e-3,
+    "eps_decay": 30_000.0, "patience": 1, "plateau": 300, "subgoal_starts": True, "eval_target": True,
+    "restarts": 2, "restart_unsolved": 0.25, "until_optimal": True,
+}
+"""The command line's per-kitchen defaults before issue #18 (``agent.config.TUNED`` at commit ab7d6c8)."""
+
+BANDS = ((3, 7), (8, 12), (13, 16), (17, 30))
+"""Optimum-length bands of the report."""
+
+
+def config_for(setting: str, kitchen: str, seed: int):  # noqa: ANN201 (TrainConfig, imported in the worker)
+    """The TrainConfig of one run of a setting."""
+    from agent.cli import config_from_args, register
+    from agent.config import TrainConfig
+
+    if setting == "previous":
+        return TrainConfig(kitchens=(kitchen,), seed=seed, **PREVIOUS)
+    parser = argparse.ArgumentParser()
+    register(parser.add_subparsers())
+    config = config_from_args(parser.parse_args(["train", "--kitchens", kitchen, "--seed", str(seed)]))
+    base, _, changes = setting.partition("+")
+    if base != "default":
+        raise ValueError(f"--settings: {setting!r} is not default, previous or default+FIELD=VALUE,...")
+    values = {}
+    for change in filter(None, changes.split(",")):
+        name, _, text = change.partition("=")
+        values[name] = json.loads(text)
+    return dataclasses.replace(config, **values)
+
+
+def one_run(setting: str, kitchen: str, seed: int, run_dir: str, keep: bool) -> dict[str, Any]:
+    """Train one kitchen with one setting and seed; return its row."""
+    from agent.train import train
+
+    config = config_for(setting, kitchen, seed)
+    started = time.perf_counter()
+    doc = train(config, Path(run_dir), progress=False)
+    wall = time.perf_counter() - started
+    result, training = doc["kitchens"][0], doc["training"][0]
+    with open(Path(run_dir) / "metrics.csv", newline="") as f:
+        env_steps = sum(int(row["actions"]) for row in csv.DictReader(f))
+    if not keep:
+        shutil.rmtree(run_dir)
+    optimal = result["success"] and not result["fails"] and result["actions"] == result["optimal_actions"]
+    return {"setting": setting, "kitchen": kitchen, "seed": seed, "success": result["success"],
+            "optimal": bool(optimal), "actions": result["actions"], "fails": result["fails"],
+            "optimal_actions": result["optimal_actions"], "episodes": training["episodes"],
+            "restarts": training["restarts"], "stopped_by": training["stopped_by"], "env_steps": env_steps,
+            "train_s": round(training["wall_clock_s"], 1), "wall_clock_s": round(wall, 1)}
+
+
+def excess(row: dict[str, Any]) -> float:
+    """Actions above the optimum of a successful run; infinite for a run that never succeeded."""
+    return row["actions"] - row["optimal_actions"] if row["success"] else float("inf")
+
+
+def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The issue's figures over some runs."""
+    walls = [r["wall_clock_s"] for r in rows]
+    worst = max(excess(r) for r in rows)
+    return {"runs": len(rows), "optimal": sum(r["optimal"] for r in rows) / len(rows),
+            "unsolved": sum(not r["success"] for r in rows), "worst_excess": worst,
+            "median_s": statistics.median(walls), "max_s": max(walls),
+            "median_steps": int(statistics.median(r["env_steps"] for r in rows))}
+
+
+def report(rows: list[dict[str, Any]], meta: dict[str, dict[str, Any]]) -> str:
+    """Markdown tables: each setting by family and by optimum band, then the issue's verdict."""
+    lines = []
+    for setting in dict.fromkeys(r["setting"] for r in rows):
+        mine = [r for r in rows if r["setting"] == setting]
+        seeds = sorted({r["seed"] for r in mine})
+        lines += [f"\n**{setting}** ({len(mine)} runs: {len({r['kitchen'] for r in mine})} kitchens x seeds "
+                  f"{','.join(map(str, seeds))})\n",
+                  "| group | runs | optimal | never succeeded | worst excess | median s | max s | median env steps |",
+                  "|---|---|---|---|---|---|---|---|"]
+        groups: dict[str, list[dict[str, Any]]] = {}
+        for r in mine:
+            groups.setdefault(meta[r["kitchen"]]["family"], []).append(r)
+        for lo, hi in BANDS:
+            band = [r for r in mine if lo <= r["optimal_actions"] <= hi]
+            if band:
+                groups[f"optimum {lo}-{hi}"] = band
+        groups["all"] = mine
+        for name, group in groups.items():
+            s = summary(group)
+            worst = "-" if s["worst_excess"] == float("inf") else f"+{s['worst_excess']:g}"
+            lines.append(f"| {name} | {s['runs']} | {s['optimal']:.0%} | {s['unsolved']} | {worst} | "
+                         f"{s['median_s']:.0f} | {s['max_s']:.0f} | {s['median_steps']:,} |")
+        s = summary(mine)
+        verdict = [f"optimal in {s['optimal']:.1%} of runs (goal >= 95%)",
+                   f"{s['unsolved']} runs never succeeded (goal 0)",
+                   f"worst {s['worst_excess']:g} actions above the optimum (goal <= 2)",
+                   f"slowest run {s['max_s']:.0f} s (goal <= 600)"]
+        lines.append("\n" + "; ".join(verdict) + ".")
+        misses = [r for r in mine if not r["optimal"]]
+        if misses:
+            lines.append("Not optimal: " + ", ".join(
+                f"{meta[r['kitchen']]['name']} s{r['seed']} "
+                f"({r['actions']}/{r['optimal_actions']})" if r["success"] else
+                f"{meta[r['kitchen']]['name']} s{r['seed']} (never)" for r in misses) + ".")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    """Run the benchmark."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--set", choices=SETS, default="judging")
+    p.add_argument("--count", type=int, default=42, help="kitchens of the set (6 per family; default 42)")
+    p.add_argument("--settings", default="default,previous", help="comma-separated; see the module docstring "
+                   "(separate several default+ settings with ';')")
+    p.add_argument("--seeds", default="0,1,2")
+    p.add_argument("--only", default=None, help="comma-separated kitchen names of the set (default: all)")
+    p.add_argument("--jobs", type=int, default=2, help="runs at a time (one process each)")
+    p.add_argument("--kitchens-dir", default="runs/robustness-kitchens")
+    p.add_argument("--out", default="runs/robustness")
+    p.add_argument("--keep", action="store_true", help="keep each run's directory")
+    p.add_argument("--report", action="store_true", help="only print the tables of the runs recorded so far")
+    args = p.parse_args()
+    meta = kitchen_set(SETS[args.set], args.count, None, Path(args.kitchens_dir) / args.set, jobs=args.jobs)
+    if args.only:
+        names = set(args.only.split(","))
+        meta = {k: m for k, m in meta.items() if m["name"] in names}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = out / "results.jsonl"
+    done = [json.loads(line) for line in results.read_text().splitlines()] if results.is_file() else []
+    settings = args.settings.split(";") if ";" in args.settings else args.settings.split(",")
+    seeds = [int(s) for s in args.seeds.split(",")]
+    keys = {(r["setting"], r["kitchen"], r["seed"]) for r in done}
+    todo = [(s, k, seed) for seed in seeds for s in settings for k in meta if (s, k, seed) not in keys]
+    if not args.report and todo:
+        print(f"{len(todo)} runs to go ({len(keys)} recorded in {results})", file=sys.stderr, flush=True)
+        with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn"), max_tasks_per_child=1) as pool:
+            futures = {pool.submit(one_run, s, k, seed, str(out / "runs" / f"{len(keys) + i}"), args.keep): (s, k, seed)
+                       for i, (s, k, seed) in enumerate(todo)}
+            for future in as_completed(futures):
+                row = future.result()
+                done.append(row)
+                with open(results, "a") as f:
+                    f.write(json.dumps(row) + "\n")
+                verdict = "optimal" if row["optimal"] else ("success" if row["success"] else "NEVER")
+                print(f"{row['setting']:<12} {meta[row['kitchen']]['name']} s{row['seed']} {verdict:<8} "
+                      f"{row['actions']}/{row['optimal_actions']} episodes={row['episodes']} "
+                      f"restarts={row['restarts']} {row['wall_clock_s']} s", file=sys.stderr, flush=True)
+    chosen = [r for r in done if r["kitchen"] in meta and r["setting"] in settings and r["seed"] in seeds]
+    if chosen:
+        print(report(chosen, meta))
+
+
+if __name__ == "__main__":
+    main()
