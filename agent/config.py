@@ -30,7 +30,7 @@ MAX_EPISODES = 1_000_000
 """The most episodes per kitchen a run may ask for (a bound, so a typo is not a run of years)."""
 
 
-ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0, "learning_share": 0.0}
+ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0}
 """Fields added after `TrainConfig.digest`'s scheme, each with the value a ``config.json`` written before
 it is read with. `digest` leaves a field out at that value, so the runs written before the field keep
 their digest and their checkpoints still load; any other value is hashed."""
@@ -151,11 +151,6 @@ class TrainConfig:
     network that never finds the goal early rarely finds it late: the run's remaining budget is better
     spent on a fresh network with its own seed."""
 
-    learning_share: float = 0.0
-    """An unsolved attempt whose training episodes completed the task in at least this share of the
-    last 100 is still learning, and ``restart_unsolved`` leaves it be; 0 restarts it regardless. A
-    greedy policy lags its epsilon-greedy one on long tasks: a fresh network would start that over."""
-
     plateau_lr_drops: int = 0
     """How many times a plateau first multiplies the learning rate by ``plateau_lr_factor`` and trains on
     (reduce-on-plateau) before it ends the phase. 0: a plateau ends the phase at once."""
@@ -213,8 +208,6 @@ class TrainConfig:
         for name in ("plateau", "plateau_lr_drops", "restarts", "step_cost", "count_bonus"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must not be negative, got {getattr(self, name)}")
-        if not 0 <= self.learning_share <= 1:
-            raise ValueError(f"learning_share: must lie in [0, 1], got {self.learning_share}")
         if not 0 <= self.restart_unsolved < 1:
             raise ValueError(f"restart_unsolved: must lie in [0, 1), got {self.restart_unsolved}")
         if not 0 < self.plateau_lr_factor < 1:

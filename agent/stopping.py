@@ -176,9 +176,7 @@ class StoppingTracker:
         """Whether the attempt just evaluated gives way to a fresh network.
 
         It does, while restarts remain, when it stopped on a plateau above the optimum, or when its
-        greedy policy has not once completed every kitchen after ``restart_unsolved`` of its budget
-        and its training episodes are not learning (completed below ``learning_share`` of the last
-        100 in some kitchen).
+        greedy policy has not once completed every kitchen after ``restart_unsolved`` of its budget.
 
         Args:
             kitchens: The phase's kitchens, with ``stopped_by`` set by `observe`.
@@ -192,9 +190,7 @@ class StoppingTracker:
             return kitchens[0].stopped_by == "plateau"
         never_solved = self.best is None or self.best[0] < len(kitchens)
         late = played >= config.restart_unsolved * config.episodes
-        learning = bool(config.learning_share) and all(
-            sum(k.successes) >= config.learning_share * len(k.successes) > 0 for k in kitchens)
-        return bool(config.restart_unsolved) and never_solved and late and not learning
+        return bool(config.restart_unsolved) and never_solved and late
 
     def restart(self, kitchens: list[KitchenProgress]) -> None:
         """Begin the next attempt of the phase, keeping the saved policy's score to beat."""

@@ -16,7 +16,7 @@ policy's rollout from the fixed start; training never sees it). Results are appe
 ``--out``/results.jsonl as each run ends, so an interrupted benchmark resumes where it stopped;
 the tables are printed from that file (``--report`` prints them without training).
 
-    python benchmarks/robustness.py --set judging --settings default,previous --seeds 0,1,2 --jobs 2
+    python benchmarks/robustness.py --set judging --settings 'default;previous' --seeds 0,1,2 --jobs 2
 
 On the 2-core VM the judging set takes about 40 minutes per setting and seed with ``--jobs 2``.
 """
@@ -151,8 +151,8 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--set", choices=SETS, default="judging")
     p.add_argument("--count", type=int, default=42, help="kitchens of the set (6 per family; default 42)")
-    p.add_argument("--settings", default="default,previous", help="comma-separated; see the module docstring "
-                   "(separate several default+ settings with ';')")
+    p.add_argument("--settings", default="default;previous",
+                   help="';'-separated: default, previous, default+FIELD=VALUE,... (see the module docstring)")
     p.add_argument("--seeds", default="0,1,2")
     p.add_argument("--only", default=None, help="comma-separated kitchen names of the set (default: all)")
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (one process each)")
@@ -169,7 +169,7 @@ def main() -> None:
     out.mkdir(parents=True, exist_ok=True)
     results = out / "results.jsonl"
     done = [json.loads(line) for line in results.read_text().splitlines()] if results.is_file() else []
-    settings = args.settings.split(";") if ";" in args.settings else args.settings.split(",")
+    settings = [s for s in args.settings.split(";") if s]
     seeds = [int(s) for s in args.seeds.split(",")]
     keys = {(r["setting"], r["kitchen"], r["seed"]) for r in done}
     todo = [(s, k, seed) for seed in seeds for s in settings for k in meta if (s, k, seed) not in keys]

@@ -464,12 +464,3 @@ def test_the_tracker_state_round_trips_and_an_older_state_keeps_its_best_policy_
     older.load_state_dict({"streak": 0, "streak_start": 0, "best": SOLVED})
     assert (older.kept, older.since_best, older.lr_drops, older.attempt) == (SOLVED, 0, 0, 0)
 
-
-def test_an_unsolved_attempt_that_is_learning_is_not_restarted():
-    tracker, kitchens = _tracker(restarts=1, restart_unsolved=0.4, episodes=10, learning_share=0.5)
-    tracker.observe(kitchens, UNSOLVED, optimal=False)
-    for success in (True, False, True, False):  # half the training episodes complete the task: learning
-        kitchens[0].record_episode(0.0, success)
-    assert not tracker.should_restart(kitchens, False, played=5)
-    kitchens[0].record_episode(0.0, False)  # two of five: no longer
-    assert tracker.should_restart(kitchens, False, played=5)
