@@ -48,3 +48,26 @@ def world_factory():
     yield make
     for world in made:
         world.close()
+
+
+@pytest.fixture
+def interrupted_train(monkeypatch):
+    """Return ``cut(config, run_dir)``: train, interrupted in the fourth episode (after the round-2 checkpoint)."""
+    from agent.train import Trainer, train
+
+    def cut(config, run_dir):
+        real = Trainer.play_episode
+        calls = {"n": 0}
+
+        def interrupted(self, index, env):
+            calls["n"] += 1
+            if calls["n"] == 4:
+                raise KeyboardInterrupt
+            return real(self, index, env)
+
+        monkeypatch.setattr(Trainer, "play_episode", interrupted)
+        with pytest.raises(KeyboardInterrupt):
+            train(config, run_dir)
+        monkeypatch.setattr(Trainer, "play_episode", real)
+
+    return cut

@@ -67,21 +67,9 @@ def test_the_bonus_reaches_the_stored_rewards_paid_per_arrival(tmp_path):
     assert max(counts.values()) > 1  # some observation was reached again, and paid less
 
 
-def test_a_resumed_run_keeps_its_counts(tmp_path, monkeypatch):
+def test_a_resumed_run_keeps_its_counts(tmp_path, interrupted_train):
     train(TINY, tmp_path / "whole")
-    real = Trainer.play_episode
-    calls = {"n": 0}
-
-    def interrupted(self, index, env):
-        calls["n"] += 1
-        if calls["n"] == 4:  # after the round-2 checkpoint
-            raise KeyboardInterrupt
-        return real(self, index, env)
-
-    monkeypatch.setattr(Trainer, "play_episode", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        train(TINY, tmp_path / "cut")
-    monkeypatch.setattr(Trainer, "play_episode", real)
+    interrupted_train(TINY, tmp_path / "cut")
     restored = Trainer(TINY, tmp_path / "cut")
     restored.load_state()
     # The round-2 checkpoint counted one arrival per step of the two episodes before it.

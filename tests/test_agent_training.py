@@ -31,21 +31,9 @@ def test_same_seed_gives_identical_metrics_and_another_seed_does_not(tmp_path):
     assert json.loads((tmp_path / "a" / "config.json").read_text()) == TINY.to_json()
 
 
-def test_interrupted_then_resumed_run_equals_an_uninterrupted_one(tmp_path, monkeypatch):
+def test_interrupted_then_resumed_run_equals_an_uninterrupted_one(tmp_path, interrupted_train):
     train(TINY, tmp_path / "whole")
-    real = Trainer.play_episode
-    calls = {"n": 0}
-
-    def interrupted(self, index, env):
-        calls["n"] += 1
-        if calls["n"] == 4:  # after the round-2 checkpoint and one more written row
-            raise KeyboardInterrupt
-        return real(self, index, env)
-
-    monkeypatch.setattr(Trainer, "play_episode", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        train(TINY, tmp_path / "cut")
-    monkeypatch.setattr(Trainer, "play_episode", real)
+    interrupted_train(TINY, tmp_path / "cut")
     assert len((tmp_path / "cut" / "metrics.csv").read_text().splitlines()) == 1 + 3
     resume(tmp_path / "cut")
     assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "whole" / "metrics.csv").read_text()
