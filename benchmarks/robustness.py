@@ -27,6 +27,7 @@ import argparse
 import csv
 import dataclasses
 import json
+import re
 import shutil
 import statistics
 import sys
@@ -66,7 +67,8 @@ def config_for(setting: str, kitchen: str, seed: int):  # noqa: ANN201 (TrainCon
     if base != "default":
         raise ValueError(f"--settings: {setting!r} is not default, previous or default+FIELD=VALUE,...")
     values = {}
-    for change in filter(None, changes.split(",")):
+    # A value may hold commas itself (hidden=[128,128]): split only before the next FIELD=.
+    for change in filter(None, re.split(r",(?=[a-z_]+=)", changes)):
         name, _, text = change.partition("=")
         values[name] = json.loads(text)
     return dataclasses.replace(config, **values)
