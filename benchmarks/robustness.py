@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import hashlib
 import json
 import re
 import shutil
@@ -178,10 +179,18 @@ def main() -> None:
     if not args.report and todo:
         print(f"{len(todo)} runs to go ({len(keys)} recorded in {results})", file=sys.stderr, flush=True)
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn"), max_tasks_per_child=1) as pool:
-            futures = {pool.submit(one_run, s, k, seed, str(out / "runs" / f"{len(keys) + i}"), args.keep): (s, k, seed)
-                       for i, (s, k, seed) in enumerate(todo)}
+            futures = {}
+            for s, k, seed in todo:
+                run_dir = out / "runs" / f"{hashlib.sha256(repr((s, k, seed)).encode()).hexdigest()[:12]}"
+                # Not recorded, so a directory left here is an interrupted run's: start it again.
+                shutil.rmtree(run_dir, ignore_errors=True)
+                futures[pool.submit(one_run, s, k, seed, str(run_dir), args.keep)] = (s, k, seed)
             for future in as_completed(futures):
-                row = future.result()
+                try:
+                    row = future.result()
+                except BaseException:
+                    pool.shutdown(cancel_futures=True)
+                    raise
                 done.append(row)
                 with open(results, "a") as f:
                     f.write(json.dumps(row) + "\n")
