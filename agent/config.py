@@ -30,7 +30,7 @@ MAX_EPISODES = 1_000_000
 """The most episodes per kitchen a run may ask for (a bound, so a typo is not a run of years)."""
 
 
-ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0, "nstep_cut": False}
+ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0}
 """Fields added after `TrainConfig.digest`'s scheme, each with the value a ``config.json`` written before
 it is read with. `digest` leaves a field out at that value, so the runs written before the field keep
 their digest and their checkpoints still load; any other value is hashed."""
@@ -89,11 +89,6 @@ class TrainConfig:
     n_step: int = 1
     """Steps per stored transition: the target is the discounted sum of n rewards plus gamma^n times the
     bootstrap from the n-th next state (fewer at an episode's end; termination still stops it)."""
-
-    nstep_cut: bool = False
-    """End an n-step return before the first later action that was drawn at random (Watkins's cut,
-    `agent.nstep.NStepAccumulator`), so the stored returns estimate the greedy policy's value. Off:
-    they sum whatever the epsilon-greedy policy did, random failed interactions included."""
 
     lr: float = 1e-4
     """Adam learning rate (amsgrad, as in the paper's code)."""

@@ -172,22 +172,9 @@ class DoubleDQN:
         Returns:
             The action index.
         """
-        return self.act_explored(obs, eps, rng)[0]
-
-    def act_explored(self, obs: np.ndarray, eps: float, rng: np.random.Generator) -> tuple[int, bool]:
-        """Return an epsilon-greedy action, and whether it was drawn at random (the draws of `act`).
-
-        Args:
-            obs: ``[obs_dim]`` observation.
-            eps: Exploration rate.
-            rng: The run's generator.
-
-        Returns:
-            The action index, and True if it was the random draw (even one equal to the greedy action).
-        """
         if rng.random() < eps:
-            return int(rng.integers(self.n_actions)), True
-        return self.greedy(obs), False
+            return int(rng.integers(self.n_actions))
+        return self.greedy(obs)
 
     def update(self, batch: Batch) -> torch.Tensor:
         """Take one gradient step on a minibatch, then soft-update the target network.

@@ -16,12 +16,6 @@ class NStepAccumulator:
     left to it, so nothing is carried into the next episode. With ``n_step`` 1 each step is stored as
     it is pushed.
 
-    A step pushed as ``explored`` (its action drawn at random, not greedily) first stores every step
-    still held, each bootstrapping from the observation that action was taken in: a return then
-    never sums the rewards of a random action after its first step, so it estimates the greedy
-    policy's value (Watkins's cut), not that of the epsilon-greedy policy, whose failed random
-    interactions would bias it down.
-
     Args:
         buffer: Where the transitions go.
         n_step: Steps per stored transition, n.
@@ -39,7 +33,7 @@ class NStepAccumulator:
         return len(self.pending)
 
     def push(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, *, terminated: bool,
-             truncated: bool, explored: bool = False) -> None:
+             truncated: bool) -> None:
         """Add one env step and store every transition it completes.
 
         An episode's last step must be pushed with ``terminated`` or ``truncated`` set: that flushes it.
@@ -51,15 +45,9 @@ class NStepAccumulator:
             next_obs: The observation after the action.
             terminated: The task was completed (the stored transitions do not bootstrap).
             truncated: The step limit ended the episode here (they still bootstrap).
-            explored: The action was drawn at random: the steps held stop before it.
         """
-        if explored and self.pending:
-            self._store(obs, terminated=False, truncated=False, flush=True)
         self.pending.append((obs, action, reward))
-        self._store(next_obs, terminated=terminated, truncated=truncated, flush=terminated or truncated)
-
-    def _store(self, next_obs: np.ndarray, *, terminated: bool, truncated: bool, flush: bool) -> None:
-        """Store the held steps whose return ends at ``next_obs``: all if ``flush``, else the oldest once n are held."""
+        flush = terminated or truncated
         while self.pending and (flush or len(self.pending) == self.n_step):
             ret_n = 0.0
             # Newest first, r + gamma * rest: the float order every stored return was computed in.

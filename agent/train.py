@@ -287,12 +287,12 @@ class Trainer:
         obs, _ = env.reset(seed=int(rng.integers(2**31)), options=options)
         ret, fails, actions, terminated = 0.0, 0, 0, False
         while actions < config.max_steps and not terminated:
-            action, explored = learner.act_explored(obs, epsilon(config, self.t), rng)
+            action = learner.act(obs, epsilon(config, self.t), rng)
             next_obs, env_reward, terminated, _, info = env.step(action)
             actions += 1
             truncated = actions == config.max_steps and not terminated
             nstep.push(obs, action, env_reward - config.step_cost + self.bonus(next_obs), next_obs,
-                       terminated=terminated, truncated=truncated, explored=explored and config.nstep_cut)
+                       terminated=terminated, truncated=truncated)
             self.t += 1
             if len(buffer) >= config.learning_starts:
                 learner.update(buffer.sample(config.batch_size, rng))

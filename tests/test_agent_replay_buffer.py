@@ -75,16 +75,14 @@ def test_batches_name_the_columns_ever_non_zero_and_the_state_keeps_them():
     assert restored.sample(2, np.random.default_rng(0)).columns.tolist() == [1, 2, 4]
 
 
-def _accumulate(n_step, rewards, *, terminated=False, truncated=False, gamma=0.9, explored=()):
-    """Push one episode of len(rewards) steps (obs i -> i + 1, action i, random at the steps of ``explored``)
-    ending as told; return the buffer."""
+def _accumulate(n_step, rewards, *, terminated=False, truncated=False, gamma=0.9):
+    """Push one episode of len(rewards) steps (obs i -> i + 1, action i) ending as told; return the buffer."""
     buffer = ReplayBuffer(16, 3)
     accumulator = NStepAccumulator(buffer, n_step, gamma)
     stored = []
     for i, r in enumerate(rewards):
         last = i == len(rewards) - 1
-        accumulator.push(_obs(i), i, r, _obs(i + 1), terminated=terminated and last, truncated=truncated and last,
-                         explored=i in explored)
+        accumulator.push(_obs(i), i, r, _obs(i + 1), terminated=terminated and last, truncated=truncated and last)
         stored.append(len(buffer))
     assert len(accumulator) == 0  # the episode's end flushed every step
     return buffer, stored
@@ -115,22 +113,6 @@ def test_a_truncated_episode_flushes_its_steps_as_truncated_not_terminated():
     assert buffer.truncated[:4].tolist() == [0, 1, 1, 1]
     assert buffer.rewards[:4].tolist() == pytest.approx([1 + 0.81 * 2, 0.9 * 2, 2.0, 0.0])
     assert buffer.horizons[:4].tolist() == [3, 3, 2, 1]
-
-
-def test_a_random_action_ends_the_returns_before_it_but_starts_its_own():
-    # Step 2's action was random: steps 0 and 1 bootstrap from obs 2 (horizons 2 and 1) and never
-    # sum its -1; step 2's own return still starts with it, since Q(s, a) is conditioned on a.
-    buffer, stored = _accumulate(3, [1.0, 2.0, -1.0, 4.0, 5.0], terminated=True, explored={2})
-    assert stored == [0, 0, 2, 2, 5]
-    assert buffer.obs[:5, 0].tolist() == [0, 1, 2, 3, 4]
-    assert buffer.next_obs[:5, 0].tolist() == [2, 2, 5, 5, 5]
-    assert buffer.horizons[:5].tolist() == [2, 1, 3, 2, 1]
-    assert buffer.rewards[:5].tolist() == pytest.approx([1 + 0.9 * 2, 2.0, -1 + 0.9 * 4 + 0.81 * 5, 4 + 0.9 * 5, 5.0])
-    assert buffer.terminated[:5].tolist() == [0, 0, 1, 1, 1]  # the cut ones bootstrap
-    # A random first action cuts nothing; without random actions the returns are the plain n-step ones.
-    first, _ = _accumulate(3, [1.0, 2.0, 3.0], terminated=True, explored={0})
-    plain, _ = _accumulate(3, [1.0, 2.0, 3.0], terminated=True)
-    assert first.rewards[:3].tolist() == plain.rewards[:3].tolist()
 
 
 def test_one_step_returns_are_stored_as_they_are_pushed():

@@ -138,26 +138,6 @@ def test_n_step_transitions_sum_discounted_rewards_and_keep_their_horizon(tmp_pa
         assert n3["rewards"][i] == pytest.approx(sum(g**k * r[i + k] for k in range(h)), abs=1e-5)
 
 
-def test_nstep_cut_shortens_the_returns_at_random_actions_of_the_same_episode(tmp_path):
-    from agent.stopping import KitchenProgress
-    from kitchen_sim.env.kitchen_env import KitchenEnv
-
-    # No learning, so both runs take the same actions; eps starts at 0.9, so most actions are random.
-    stored = {}
-    for cut in (True, False):
-        config = replace(TINY, n_step=3, nstep_cut=cut, learning_starts=10**6)
-        trainer = Trainer(config, tmp_path / str(cut))
-        env = KitchenEnv("grab-apple")
-        trainer.kitchens = [KitchenProgress("grab-apple", optimal_actions=3)]
-        trainer.start_phase(int(env.action_space.n))
-        trainer.play_episode(0, env)
-        env.close()
-        stored[cut] = {f: getattr(trainer.buffer, f)[: len(trainer.buffer)].copy() for f in ("obs", "horizons")}
-    assert (stored[True]["obs"] == stored[False]["obs"]).all()
-    assert (stored[True]["horizons"] <= stored[False]["horizons"]).all()
-    assert (stored[True]["horizons"] < stored[False]["horizons"]).any()
-
-
 @pytest.mark.slow
 def test_plateau_stop_ends_a_solved_phase_that_stops_improving(tmp_path):
     from agent.config import TUNED
