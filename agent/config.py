@@ -30,7 +30,7 @@ MAX_EPISODES = 1_000_000
 """The most episodes per kitchen a run may ask for (a bound, so a typo is not a run of years)."""
 
 
-ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0}
+ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0, "dueling": False}
 """Fields added after `TrainConfig.digest`'s scheme, each with the value a ``config.json`` written before
 it is read with. `digest` leaves a field out at that value, so the runs written before the field keep
 their digest and their checkpoints still load; any other value is hashed."""
@@ -95,6 +95,11 @@ class TrainConfig:
 
     hidden: tuple[int, ...] = (64, 64)
     """Hidden layer widths of the ReLU MLP."""
+
+    dueling: bool = False
+    """A dueling head (`agent.qnetwork.QNetwork`): a state value plus per-action advantages, which
+    learns the small differences between actions (an optimal plan and one a step longer differ by
+    about 1 % of their value) apart from the value they share. Not with ``fast_update``."""
 
     fast_update: bool = False
     """Compute each update's gradients with the hand-written forward and backward pass of
@@ -212,6 +217,8 @@ class TrainConfig:
             raise ValueError(f"restart_unsolved: must lie in [0, 1), got {self.restart_unsolved}")
         if not 0 < self.plateau_lr_factor < 1:
             raise ValueError(f"plateau_lr_factor: must lie in (0, 1), got {self.plateau_lr_factor}")
+        if self.dueling and self.fast_update:
+            raise ValueError("dueling: fast_update's hand-written update has no dueling head; turn one of them off")
         if self.learning_starts < self.batch_size:
             raise ValueError(f"learning_starts: must be at least batch_size ({self.batch_size})")
         if self.buffer_size < self.batch_size:

@@ -126,8 +126,8 @@ class DoubleDQN:
     def __init__(self, obs_dim: int, n_actions: int, config: TrainConfig) -> None:
         self.config = config
         self.n_actions = n_actions
-        self.online = QNetwork(obs_dim, n_actions, config.hidden)
-        self.target = QNetwork(obs_dim, n_actions, config.hidden)
+        self.online = QNetwork(obs_dim, n_actions, config.hidden, config.dueling)
+        self.target = QNetwork(obs_dim, n_actions, config.hidden, config.dueling)
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
         # fused: one kernel updates every parameter, where the per-tensor loop takes about three times
@@ -135,9 +135,10 @@ class DoubleDQN:
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, amsgrad=True, fused=FUSED_ADAM)
         self._online_params = list(self.online.parameters())
         self._target_params = list(self.target.parameters())
-        # numpy views of the same memory, which every in-place update keeps current, for `argmax_q`.
-        self._online_arrays = [p.detach().numpy() for p in self._online_params]
-        self._target_arrays = [p.detach().numpy() for p in self._target_params]
+        # numpy views of the same memory, which every in-place update keeps current, for `argmax_q`;
+        # a dueling network's value head adds the same to every action, so acting leaves it out.
+        self._online_arrays = [p.detach().numpy() for p in self.online.layers.parameters()]
+        self._target_arrays = [p.detach().numpy() for p in self.target.layers.parameters()]
 
     def greedy(self, obs: np.ndarray) -> int:
         """Return argmax_a Q_online(obs, a).

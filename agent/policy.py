@@ -48,7 +48,7 @@ def load_network(run_dir: str | os.PathLike[str], kitchen: str) -> tuple[QNetwor
     if not config.matches(meta.get("config_digest")):
         raise CheckpointError(f"{path}: does not match {run_dir}/config.json (config digest "
                               f"{meta.get('config_digest')}, expected {config.digest()})")
-    network = QNetwork(meta["obs_dim"], meta["n_actions"], tuple(meta["hidden"]))
+    network = QNetwork(meta["obs_dim"], meta["n_actions"], tuple(meta["hidden"]), config.dueling)
     try:
         network.load_state_dict(state["online"])
     except (RuntimeError, KeyError) as exc:

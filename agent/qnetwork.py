@@ -8,12 +8,18 @@ from torch import nn
 
 
 class QNetwork(nn.Module):
-    """ReLU MLP ``obs_dim -> hidden... -> n_actions`` (the paper's code: 64-64)."""
+    """ReLU MLP ``obs_dim -> hidden... -> n_actions`` (the paper's code: 64-64), optionally dueling.
 
-    def __init__(self, obs_dim: int, n_actions: int, hidden: tuple[int, ...] = (64, 64)) -> None:
+    A dueling network (Wang et al., 2016) adds a value head beside the last layer, which then gives
+    the advantages: ``Q = V + A - mean(A)``. The greedy action is the advantages' argmax, so
+    ``layers`` alone (without ``value``) still rank the actions.
+    """
+
+    def __init__(self, obs_dim: int, n_actions: int, hidden: tuple[int, ...] = (64, 64), dueling: bool = False) -> None:
         super().__init__()
         widths = [obs_dim, *hidden, n_actions]
         self.layers = nn.ModuleList(nn.Linear(a, b) for a, b in zip(widths[:-1], widths[1:], strict=True))
+        self.value = nn.Linear(widths[-2], 1) if dueling else None
         self.obs_dim = obs_dim
         self.n_actions = n_actions
         self.hidden = tuple(hidden)
@@ -30,9 +36,10 @@ class QNetwork(nn.Module):
         # Calling F.linear on the parameters skips nn.Module dispatch, a large share of the cost
         # for layers this small (the learner runs three forward passes per env step).
         x = obs
-        last = len(self.layers) - 1
-        for i, layer in enumerate(self.layers):
-            x = F.linear(x, layer.weight, layer.bias)
-            if i < last:
-                x = torch.relu(x)
-        return x
+        for layer in self.layers[:-1]:
+            x = torch.relu(F.linear(x, layer.weight, layer.bias))
+        head = self.layers[-1]
+        q = F.linear(x, head.weight, head.bias)
+        if self.value is None:
+            return q
+        return F.linear(x, self.value.weight, self.value.bias) + q - q.mean(-1, keepdim=True)

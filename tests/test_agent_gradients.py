@@ -130,10 +130,10 @@ def test_fast_gradients_equal_autograds(hidden):
         assert torch.allclose(grad, param.grad, rtol=1e-5, atol=1e-7)
 
 
-@pytest.mark.parametrize("fast_update", [False, True])
-def test_numpy_greedy_matches_the_network_and_follows_its_updates(fast_update):
+@pytest.mark.parametrize(("fast_update", "dueling"), [(False, False), (True, False), (False, True)])
+def test_numpy_greedy_matches_the_network_and_follows_its_updates(fast_update, dueling):
     torch.manual_seed(3)
-    learner = DoubleDQN(30, 5, TrainConfig(fast_update=fast_update, lr=1e-2))
+    learner = DoubleDQN(30, 5, TrainConfig(fast_update=fast_update, dueling=dueling, lr=1e-2))
     obs = torch.randn(40, 30)
     batch = Batch(obs[:8], torch.randint(5, (8,)), torch.randn(8), obs[8:16], torch.zeros(8), torch.zeros(8),
                   torch.ones(8))
@@ -144,7 +144,7 @@ def test_numpy_greedy_matches_the_network_and_follows_its_updates(fast_update):
                 expected = network(obs).argmax(1).tolist()
             assert [greedy(np.ascontiguousarray(o.numpy())) for o in obs] == expected
         seen.append(expected)
-        for _ in range(20):
+        for _ in range(60):
             learner.update(batch)
     assert seen[0] != seen[-1]  # the updates did change the greedy actions being compared
 
@@ -162,3 +162,21 @@ def test_functional_forward_matches_the_module_and_its_column_restriction():
         assert torch.allclose(q, net(obs), atol=1e-6)
         assert torch.allclose(restricted, q, atol=1e-6)
         assert [h.shape for h in hidden] == [(5, 64), (5, 64)] and all((h >= 0).all() for h in hidden)
+
+
+def test_a_dueling_head_adds_the_state_value_to_advantages_centred_on_their_mean():
+    torch.manual_seed(0)
+    network = QNetwork(7, 4, (8,), dueling=True)
+    obs = torch.randn(5, 7)
+    hidden = torch.relu(network.layers[0](obs))
+    advantages, value = network.layers[1](hidden), network.value(hidden)
+    q = network(obs)
+    assert torch.allclose(q, value + advantages - advantages.mean(1, keepdim=True), atol=1e-6)
+    assert torch.allclose(q.mean(1, keepdim=True), value, atol=1e-6)  # the mean Q-value is the state's value
+    assert (q.argmax(1) == advantages.argmax(1)).all()
+    assert QNetwork(7, 4, (8,)).value is None
+
+
+def test_dueling_and_the_fast_update_are_refused_together():
+    with pytest.raises(ValueError, match="dueling"):
+        TrainConfig(dueling=True, fast_update=True)

@@ -452,3 +452,19 @@ def test_the_tracker_state_round_trips_and_an_older_state_keeps_its_best_policy_
     older.load_state_dict({"streak": 0, "streak_start": 0, "best": SOLVED})
     assert (older.kept, older.since_best, older.lr_drops, older.attempt) == (SOLVED, 0, 0, 0)
 
+
+
+def test_a_dueling_run_saves_a_policy_that_loads_and_acts_as_its_network(tmp_path):
+    import numpy as np
+
+    from agent.policy import load_network
+
+    config = replace(TINY, dueling=True)
+    doc = train(config, tmp_path / "run")
+    network, _ = load_network(tmp_path / "run", "grab-apple")
+    assert network.value is not None
+    policy = load_policy(tmp_path / "run", "grab-apple")
+    obs = np.eye(255, dtype=np.float32)[:10]
+    with torch.no_grad():
+        assert [policy(o) for o in obs] == network(torch.as_tensor(obs)).argmax(1).tolist()
+    assert doc["kitchens"][0]["name"] == "grab-apple"
