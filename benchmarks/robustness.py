@@ -137,7 +137,8 @@ def report(rows: list[dict[str, Any]], meta: dict[str, dict[str, Any]]) -> str:
         s = summary(mine)
         verdict = [f"optimal in {s['optimal']:.1%} of runs (goal >= 95%)",
                    f"{s['unsolved']} runs never succeeded (goal 0)",
-                   f"worst {s['worst_excess']:g} actions above the optimum (goal <= 2)",
+                   "worst: a run never succeeded (goal: <= 2 actions above the optimum)"
+                   if s["unsolved"] else f"worst {s['worst_excess']:g} actions above the optimum (goal <= 2)",
                    f"slowest run {s['max_s']:.0f} s (goal <= 600)"]
         lines.append("\n" + "; ".join(verdict) + ".")
         misses = [r for r in mine if not r["optimal"]]

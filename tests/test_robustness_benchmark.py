@@ -1,0 +1,46 @@
+"""The robustness benchmark's settings and verdicts (the training itself is what the benchmark runs)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+
+from agent.config import TUNED, TrainConfig
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import robustness  # noqa: E402
+
+
+def test_the_default_setting_is_the_command_lines_own_config():
+    config = robustness.config_for("default", "grab-apple", 2)
+    assert config == TrainConfig(**{**TUNED, "kitchens": ("grab-apple",), "seed": 2, "until_optimal": True})
+
+
+def test_changed_fields_may_hold_commas_and_previous_keeps_the_old_defaults():
+    config = robustness.config_for("default+hidden=[128,128],n_step=6", "grab-apple", 0)
+    assert config.hidden == (128, 128) and config.n_step == 6 and config.lr == TUNED["lr"]
+    previous = robustness.config_for("previous", "grab-apple", 1)
+    assert {name: getattr(previous, name) for name in robustness.PREVIOUS} == robustness.PREVIOUS
+    with pytest.raises(ValueError, match="--settings"):
+        robustness.config_for("tuned", "grab-apple", 0)
+
+
+def _row(kitchen, seed, actions, optimum, success=True, wall=10.0):
+    return {"setting": "default", "kitchen": kitchen, "seed": seed, "success": success,
+            "optimal": success and actions == optimum, "actions": actions, "fails": 0, "optimal_actions": optimum,
+            "episodes": 10, "restarts": 0, "stopped_by": "optimal", "env_steps": 100, "train_s": wall,
+            "wall_clock_s": wall}
+
+
+def test_the_report_counts_optimal_runs_unsolved_runs_and_the_worst_excess_by_family():
+    meta = {"a": {"name": "a", "family": "close"}, "b": {"name": "b", "family": "three-step"}}
+    rows = [_row("a", 0, 3, 3), _row("a", 1, 3, 3), _row("b", 0, 20, 18), _row("b", 1, 100, 18, success=False,
+                                                                                 wall=700.0)]
+    s = robustness.summary(rows)
+    assert (s["optimal"], s["unsolved"], s["worst_excess"], s["max_s"]) == (0.5, 1, float("inf"), 700.0)
+    text = robustness.report(rows, meta)
+    assert "| close | 2 | 100% | 0 | +0 |" in text
+    assert "| three-step | 2 | 0% | 1 | - |" in text
+    assert "optimal in 50.0% of runs" in text and "b s0 (20/18)" in text and "b s1 (never)" in text
