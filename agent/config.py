@@ -97,9 +97,10 @@ class TrainConfig:
     """Hidden layer widths of the ReLU MLP."""
 
     dueling: bool = False
-    """A dueling head (`agent.qnetwork.QNetwork`): a state value plus per-action advantages, which
-    learns the small differences between actions (an optimal plan and one a step longer differ by
-    about 1 % of their value) apart from the value they share. Not with ``fast_update``."""
+    """A dueling head (`agent.qnetwork.QNetwork`): a state value plus per-action advantages. It is
+    meant to learn the small differences between actions apart from the value they share: an
+    optimal plan and one a step longer differ by about 1 % of their value. On the one stuck kitchen
+    measured it did not help (``docs/learner.md``). Not with ``fast_update``."""
 
     fast_update: bool = False
     """Compute each update's gradients with the hand-written forward and backward pass of

@@ -11,10 +11,12 @@ import numpy as np
 class CountBonus:
     """Pays ``scale / sqrt(n)`` for reaching an observation for the n-th time (MBIE-EB's bonus).
 
-    The env's observations are one-hot encodings of a finite state, so an observation's bytes key its
-    state, in any kitchen and of any size: no kitchen-specific constant enters. The bonus is added to
-    the reward the learner stores, and it fades as the kitchen becomes known, so the learned values
-    tend to the env's own. Keys are 8-byte BLAKE2 digests, the same in every process.
+    The env's observations encode a finite state (one-hot fields and small integer counts), so an
+    observation's bytes key its state, in any kitchen and of any size: no kitchen-specific constant
+    enters. The bonus is added to the reward the learner stores, and it fades as the kitchen becomes
+    known, so the learned values tend to the env's own. Keys are 8-byte BLAKE2 digests, the same in
+    every process. A multitask phase has one count for all its kitchens, so an observation that
+    two kitchens share counts once for both.
 
     Args:
         scale: The bonus of an observation never reached before; 0 pays nothing and counts nothing.

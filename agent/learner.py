@@ -120,7 +120,7 @@ class DoubleDQN:
     Args:
         obs_dim: Observation length.
         n_actions: Number of discrete actions.
-        config: The run's config (hidden widths, lr, gamma, tau, n_step, fast_update).
+        config: The run's config (hidden widths, dueling, lr, gamma, tau, n_step, fast_update).
     """
 
     def __init__(self, obs_dim: int, n_actions: int, config: TrainConfig) -> None:

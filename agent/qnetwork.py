@@ -13,6 +13,12 @@ class QNetwork(nn.Module):
     A dueling network (Wang et al., 2016) adds a value head beside the last layer, which then gives
     the advantages: ``Q = V + A - mean(A)``. The greedy action is the advantages' argmax, so
     ``layers`` alone (without ``value``) still rank the actions.
+
+    Args:
+        obs_dim: Observation length.
+        n_actions: Number of actions.
+        hidden: Hidden layer widths.
+        dueling: Add the value head.
     """
 
     def __init__(self, obs_dim: int, n_actions: int, hidden: tuple[int, ...] = (64, 64), dueling: bool = False) -> None:
@@ -35,11 +41,14 @@ class QNetwork(nn.Module):
         """
         # Calling F.linear on the parameters skips nn.Module dispatch, a large share of the cost
         # for layers this small (the learner runs three forward passes per env step).
-        x = obs
-        for layer in self.layers[:-1]:
-            x = torch.relu(F.linear(x, layer.weight, layer.bias))
-        head = self.layers[-1]
-        q = F.linear(x, head.weight, head.bias)
+        x = trunk = obs
+        last = len(self.layers) - 1
+        for i, layer in enumerate(self.layers):
+            trunk = x
+            x = F.linear(x, layer.weight, layer.bias)
+            if i < last:
+                x = torch.relu(x)
         if self.value is None:
-            return q
-        return F.linear(x, self.value.weight, self.value.bias) + q - q.mean(-1, keepdim=True)
+            return x
+        # The last layer gave the advantages; the value head reads the same hidden layer.
+        return F.linear(trunk, self.value.weight, self.value.bias) + x - x.mean(-1, keepdim=True)

@@ -392,7 +392,7 @@ class Trainer:
                 self.learner = DoubleDQN(self.obs_dim, meta["n_actions"], self.config)
                 self.learner.load_state_dict(state["learner"])
                 self._new_buffer().load_state_dict(state["buffer"])
-                if "bonus" in state:
+                if self.config.count_bonus:
                     self.bonus.load_state_dict({k: v.numpy() for k, v in state["bonus"].items()})
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise CheckpointError(f"{path}: does not fit this run ({type(exc).__name__}: {exc})") from exc

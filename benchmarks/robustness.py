@@ -40,6 +40,9 @@ from typing import Any
 
 from kitchen_sets import kitchen_set
 
+from agent.cli import config_from_args, register
+from agent.config import TrainConfig
+
 SETS = {"tuning": 300, "judging": 400}
 """Generator seed of each kitchen set; the two seeds' kitchens never coincide."""
 
@@ -54,11 +57,20 @@ BANDS = ((3, 7), (8, 12), (13, 16), (17, 30))
 """Optimum-length bands of the report."""
 
 
-def config_for(setting: str, kitchen: str, seed: int):  # noqa: ANN201 (TrainConfig, imported in the worker)
-    """The TrainConfig of one run of a setting."""
-    from agent.cli import config_from_args, register
-    from agent.config import TrainConfig
+def config_for(setting: str, kitchen: str, seed: int) -> TrainConfig:
+    """Build the config of one run of a setting.
 
+    Args:
+        setting: ``default``, ``previous`` or ``default+FIELD=VALUE,...`` (values in JSON).
+        kitchen: The kitchen's spec path or bundled name.
+        seed: The run's seed.
+
+    Returns:
+        The config ``kitchen-sim train`` would build, with the setting's changes.
+
+    Raises:
+        ValueError: For a setting of another form, or a bad field or value.
+    """
     if setting == "previous":
         return TrainConfig(kitchens=(kitchen,), seed=seed, **PREVIOUS)
     parser = argparse.ArgumentParser()
@@ -76,7 +88,20 @@ def config_for(setting: str, kitchen: str, seed: int):  # noqa: ANN201 (TrainCon
 
 
 def one_run(setting: str, kitchen: str, seed: int, run_dir: str, keep: bool) -> dict[str, Any]:
-    """Train one kitchen with one setting and seed; return its row."""
+    """Train one kitchen with one setting and seed, in a worker process.
+
+    Args:
+        setting: As `config_for` takes it.
+        kitchen: The kitchen's spec path.
+        seed: The run's seed.
+        run_dir: The run's directory, which must not hold a run.
+        keep: Keep the directory afterwards.
+
+    Returns:
+        The run's row: its config digest, verdict, actions, episodes, restarts, env steps and seconds.
+    """
+    # Imported here: torch loads in the worker, not in the process that only schedules and reports.
+    from agent.evaluate import Rollout, is_optimal
     from agent.train import train
 
     config = config_for(setting, kitchen, seed)
@@ -88,21 +113,36 @@ def one_run(setting: str, kitchen: str, seed: int, run_dir: str, keep: bool) -> 
         env_steps = sum(int(row["actions"]) for row in csv.DictReader(f))
     if not keep:
         shutil.rmtree(run_dir)
-    optimal = result["success"] and not result["fails"] and result["actions"] == result["optimal_actions"]
-    return {"setting": setting, "kitchen": kitchen, "seed": seed, "success": result["success"],
-            "optimal": bool(optimal), "actions": result["actions"], "fails": result["fails"],
+    rollout = Rollout(result["success"], result["actions"], result["fails"], 0.0)
+    optimal = is_optimal(rollout, result["optimal_actions"])
+    return {"setting": setting, "kitchen": kitchen, "seed": seed, "digest": config.digest(),
+            "success": result["success"], "optimal": optimal, "actions": result["actions"], "fails": result["fails"],
             "optimal_actions": result["optimal_actions"], "episodes": training["episodes"],
             "restarts": training["restarts"], "stopped_by": training["stopped_by"], "env_steps": env_steps,
             "train_s": round(training["wall_clock_s"], 1), "wall_clock_s": round(wall, 1)}
 
 
 def excess(row: dict[str, Any]) -> float:
-    """Actions above the optimum of a successful run; infinite for a run that never succeeded."""
+    """Return the actions above the optimum of a successful run; infinite for one that never succeeded.
+
+    Args:
+        row: A run's row.
+
+    Returns:
+        The excess (a run with failed actions is not optimal even at +0; the report lists it).
+    """
     return row["actions"] - row["optimal_actions"] if row["success"] else float("inf")
 
 
 def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """The issue's figures over some runs."""
+    """Return the issue's figures over some runs.
+
+    Args:
+        rows: Runs' rows, at least one.
+
+    Returns:
+        Runs, share optimal, runs never successful, worst excess, median and most seconds, median env steps.
+    """
     walls = [r["wall_clock_s"] for r in rows]
     worst = max(excess(r) for r in rows)
     return {"runs": len(rows), "optimal": sum(r["optimal"] for r in rows) / len(rows),
@@ -111,8 +151,25 @@ def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "median_steps": int(statistics.median(r["env_steps"] for r in rows))}
 
 
+def miss(row: dict[str, Any], meta: dict[str, dict[str, Any]]) -> str:
+    """Name a run that was not optimal, and how: ``gen-400-0008 s0 (12/11)``, ``(8/8, 1 fails)`` or ``(never)``."""
+    if not row["success"]:
+        how = "never"
+    else:
+        how = f"{row['actions']}/{row['optimal_actions']}" + (f", {row['fails']} fails" if row["fails"] else "")
+    return f"{meta[row['kitchen']]['name']} s{row['seed']} ({how})"
+
+
 def report(rows: list[dict[str, Any]], meta: dict[str, dict[str, Any]]) -> str:
-    """Markdown tables: each setting by family and by optimum band, then the issue's verdict."""
+    """Return Markdown tables: each setting by family and by optimum band, then the issue's verdict.
+
+    Args:
+        rows: Runs' rows.
+        meta: Each kitchen's metadata from `kitchen_sets.kitchen_set` (name and family).
+
+    Returns:
+        The tables and verdict lines.
+    """
     lines = []
     for setting in dict.fromkeys(r["setting"] for r in rows):
         mine = [r for r in rows if r["setting"] == setting]
@@ -141,12 +198,9 @@ def report(rows: list[dict[str, Any]], meta: dict[str, dict[str, Any]]) -> str:
                    if s["unsolved"] else f"worst {s['worst_excess']:g} actions above the optimum (goal <= 2)",
                    f"slowest run {s['max_s']:.0f} s (goal <= 600)"]
         lines.append("\n" + "; ".join(verdict) + ".")
-        misses = [r for r in mine if not r["optimal"]]
+        misses = [miss(r, meta) for r in mine if not r["optimal"]]
         if misses:
-            lines.append("Not optimal: " + ", ".join(
-                f"{meta[r['kitchen']]['name']} s{r['seed']} "
-                f"({r['actions']}/{r['optimal_actions']})" if r["success"] else
-                f"{meta[r['kitchen']]['name']} s{r['seed']} (never)" for r in misses) + ".")
+            lines.append("Not optimal: " + ", ".join(misses) + ".")
     return "\n".join(lines)
 
 
@@ -172,37 +226,72 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results = out / "results.jsonl"
-    done = [json.loads(line) for line in results.read_text().splitlines()] if results.is_file() else []
+    done = read_rows(results)
     settings = [s for s in args.settings.split(";") if s]
     seeds = [int(s) for s in args.seeds.split(",")]
-    keys = {(r["setting"], r["kitchen"], r["seed"]) for r in done}
-    todo = [(s, k, seed) for seed in seeds for s in settings for k in meta if (s, k, seed) not in keys]
+    # A run is known by its config's digest, not its setting's label: a label such as "default"
+    # names other configs once the defaults change, and two labels of one config train once.
+    wanted = {(s, k, seed): config_for(s, k, seed).digest() for seed in seeds for s in settings for k in meta}
+    known = {(r["digest"], r["kitchen"], r["seed"]): r for r in done}
+    todo = {(d, k, seed): s for (s, k, seed), d in wanted.items() if (d, k, seed) not in known}
     if not args.report and todo:
-        print(f"{len(todo)} runs to go ({len(keys)} recorded in {results})", file=sys.stderr, flush=True)
+        print(f"{len(todo)} runs to go ({len(known)} recorded in {results})", file=sys.stderr, flush=True)
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn"), max_tasks_per_child=1) as pool:
-            futures = {}
-            for s, k, seed in todo:
-                run_dir = out / "runs" / f"{hashlib.sha256(repr((s, k, seed)).encode()).hexdigest()[:12]}"
+            futures = []
+            for (digest, k, seed), s in todo.items():
+                run_dir = out / "runs" / f"{hashlib.sha256(repr((digest, k, seed)).encode()).hexdigest()[:12]}"
                 # Not recorded, so a directory left here is an interrupted run's: start it again.
                 shutil.rmtree(run_dir, ignore_errors=True)
-                futures[pool.submit(one_run, s, k, seed, str(run_dir), args.keep)] = (s, k, seed)
+                futures.append(pool.submit(one_run, s, k, seed, str(run_dir), args.keep))
             for future in as_completed(futures):
                 try:
                     row = future.result()
                 except BaseException:
                     pool.shutdown(cancel_futures=True)
                     raise
-                done.append(row)
+                known[(row["digest"], row["kitchen"], row["seed"])] = row
                 with open(results, "a") as f:
                     f.write(json.dumps(row) + "\n")
                 verdict = "optimal" if row["optimal"] else ("success" if row["success"] else "NEVER")
                 print(f"{row['setting']:<12} {meta[row['kitchen']]['name']} s{row['seed']} {verdict:<8} "
                       f"{row['actions']}/{row['optimal_actions']} episodes={row['episodes']} "
                       f"restarts={row['restarts']} {row['wall_clock_s']} s", file=sys.stderr, flush=True)
-    chosen = [r for r in done if r["kitchen"] in meta and r["setting"] in settings and r["seed"] in seeds]
+    chosen = [{**known[(d, k, seed)], "setting": s} for (s, k, seed), d in wanted.items() if (d, k, seed) in known]
     if chosen:
         print(report(chosen, meta))
 
+
+def read_rows(results: Path) -> list[dict[str, Any]]:
+    """Return the rows recorded so far; a last line cut off by an interruption is left out.
+
+    Rows written before rows carried their config's digest are all ``previous`` runs, whose config
+    is fixed, so their digest is computed.
+
+    Args:
+        results: The ``results.jsonl`` file (it may not exist yet).
+
+    Returns:
+        The rows, each with its ``digest``.
+
+    Raises:
+        ValueError: For a damaged line other than the last.
+    """
+    lines = results.read_text().splitlines() if results.is_file() else []
+    rows = []
+    for i, line in enumerate(lines):
+        try:
+            row = json.loads(line)
+        except json.JSONDecodeError:
+            if i == len(lines) - 1:
+                print(f"{results}: leaving out its cut-off last line", file=sys.stderr)
+                break
+            raise ValueError(f"{results}: line {i + 1} is not JSON") from None
+        if "digest" not in row:
+            if row["setting"] != "previous":
+                raise ValueError(f"{results}: line {i + 1} has no config digest")
+            row["digest"] = config_for("previous", row["kitchen"], row["seed"]).digest()
+        rows.append(row)
+    return rows
 
 if __name__ == "__main__":
     main()

@@ -180,3 +180,17 @@ def test_a_dueling_head_adds_the_state_value_to_advantages_centred_on_their_mean
 def test_dueling_and_the_fast_update_are_refused_together():
     with pytest.raises(ValueError, match="dueling"):
         TrainConfig(dueling=True, fast_update=True)
+
+
+def test_the_dueling_value_head_learns_and_its_target_copy_follows():
+    torch.manual_seed(1)
+    learner = DoubleDQN(30, 5, TrainConfig(dueling=True, lr=1e-2, tau=0.5))
+    start = learner.online.value.weight.detach().clone()
+    obs = torch.randn(16, 30)
+    batch = Batch(obs[:8], torch.randint(5, (8,)), torch.randn(8) + 3, obs[8:], torch.ones(8), torch.zeros(8),
+                  torch.ones(8))
+    for _ in range(5):
+        learner.update(batch)
+    online, target = learner.online.value.weight, learner.target.value.weight
+    assert not torch.equal(online, start)  # the value head is among the optimiser's parameters
+    assert (target - online).abs().sum() < (start - online).abs().sum()  # the soft update moves it too

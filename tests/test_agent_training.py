@@ -453,18 +453,29 @@ def test_the_tracker_state_round_trips_and_an_older_state_keeps_its_best_policy_
     assert (older.kept, older.since_best, older.lr_drops, older.attempt) == (SOLVED, 0, 0, 0)
 
 
-
-def test_a_dueling_run_saves_a_policy_that_loads_and_acts_as_its_network(tmp_path):
+def test_a_dueling_policy_loaded_from_its_run_acts_as_training_evaluated_it(tmp_path):
     import numpy as np
 
+    from agent.learner import argmax_q
     from agent.policy import load_network
 
-    config = replace(TINY, dueling=True)
+    config = replace(TINY, dueling=True, episodes=8)
     doc = train(config, tmp_path / "run")
-    network, _ = load_network(tmp_path / "run", "grab-apple")
+    network, meta = load_network(tmp_path / "run", "grab-apple")
     assert network.value is not None
+    # Training evaluated with the advantages' argmax in numpy; the loaded policy takes Q's argmax in
+    # torch, value head included: the same rollout, and the same actions on any observation.
+    assert [doc["kitchens"][0][k] for k in ("actions", "fails")] == [meta["eval"][0][k] for k in ("actions", "fails")]
     policy = load_policy(tmp_path / "run", "grab-apple")
-    obs = np.eye(255, dtype=np.float32)[:10]
-    with torch.no_grad():
-        assert [policy(o) for o in obs] == network(torch.as_tensor(obs)).argmax(1).tolist()
-    assert doc["kitchens"][0]["name"] == "grab-apple"
+    arrays = [p.detach().numpy() for p in network.layers.parameters()]
+    obs = np.random.default_rng(0).integers(0, 2, (20, 255)).astype(np.float32)
+    assert [policy(o) for o in obs] == [argmax_q(arrays, o) for o in obs]
+
+
+def test_fields_added_later_keep_old_configs_loading_and_change_the_digest_when_set():
+    old = TINY.to_json()
+    for name in ("count_bonus", "dueling", "fast_update"):
+        del old[name]
+    assert TrainConfig.from_json(old) == TINY
+    assert TrainConfig.from_json(old).digest() == TINY.digest()
+    assert len({TINY.digest(), replace(TINY, dueling=True).digest(), replace(TINY, count_bonus=0.1).digest()}) == 3

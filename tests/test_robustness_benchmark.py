@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -21,8 +22,9 @@ def test_the_default_setting_is_the_command_lines_own_config():
 def test_changed_fields_may_hold_commas_and_previous_keeps_the_old_defaults():
     config = robustness.config_for("default+hidden=[128,128],n_step=6", "grab-apple", 0)
     assert config.hidden == (128, 128) and config.n_step == 6 and config.lr == TUNED["lr"]
-    previous = robustness.config_for("previous", "grab-apple", 1)
-    assert {name: getattr(previous, name) for name in robustness.PREVIOUS} == robustness.PREVIOUS
+    # The digest `kitchen-sim train --kitchens grab-apple --seed 0` had at commit ab7d6c8, before
+    # issue #18: "previous" must stay that config whatever the defaults become.
+    assert robustness.config_for("previous", "grab-apple", 0).digest() == "49be1864b7495cb5"
     with pytest.raises(ValueError, match="--settings"):
         robustness.config_for("tuned", "grab-apple", 0)
 
@@ -44,3 +46,15 @@ def test_the_report_counts_optimal_runs_unsolved_runs_and_the_worst_excess_by_fa
     assert "| close | 2 | 100% | 0 | +0 |" in text
     assert "| three-step | 2 | 0% | 1 | - |" in text
     assert "optimal in 50.0% of runs" in text and "b s0 (20/18)" in text and "b s1 (never)" in text
+
+
+def test_recorded_rows_leave_out_a_cut_off_last_line_and_previous_rows_get_their_digest(tmp_path):
+    results = tmp_path / "results.jsonl"
+    row = _row("grab-apple", 0, 3, 3)
+    old = {**row, "setting": "previous"}  # written before rows carried a digest
+    results.write_text(json.dumps({**row, "digest": "abc"}) + "\n" + json.dumps(old) + "\n" + '{"setting": "de')
+    rows = robustness.read_rows(results)
+    assert [r["digest"] for r in rows] == ["abc", robustness.config_for("previous", "grab-apple", 0).digest()]
+    results.write_text('{"cut\n' + json.dumps(old) + "\n")
+    with pytest.raises(ValueError, match="line 1"):
+        robustness.read_rows(results)
