@@ -1,5 +1,7 @@
-"""The robustness benchmark (issue #18): does ``kitchen-sim train --kitchens K --seed S`` solve
-kitchens nobody tuned it for?
+"""The robustness benchmark (issue #18): the command line's defaults on kitchens nobody tuned them for.
+
+Does ``kitchen-sim train --kitchens K --seed S`` solve kitchens that were never used to choose its
+settings?
 
 Two disjoint sets of generated kitchens, of the same task families and shapes, none of them bundled:
 the *tuning* set (generator seed 300), on which defaults may be chosen, and the *judging* set (seed
@@ -231,7 +233,10 @@ def main() -> None:
     seeds = [int(s) for s in args.seeds.split(",")]
     # A run is known by its config's digest, not its setting's label: a label such as "default"
     # names other configs once the defaults change, and two labels of one config train once.
-    wanted = {(s, k, seed): config_for(s, k, seed).digest() for seed in seeds for s in settings for k in meta}
+    try:
+        wanted = {(s, k, seed): config_for(s, k, seed).digest() for seed in seeds for s in settings for k in meta}
+    except (TypeError, ValueError) as exc:
+        p.error(str(exc) if str(exc).startswith("--settings") else f"--settings: {exc}")
     known = {(r["digest"], r["kitchen"], r["seed"]): r for r in done}
     todo = {(d, k, seed): s for (s, k, seed), d in wanted.items() if (d, k, seed) not in known}
     if not args.report and todo:
