@@ -44,6 +44,7 @@ from kitchen_sets import kitchen_set
 
 from agent.cli import config_from_args, register
 from agent.config import TrainConfig
+from kitchen_sim.core.files import write_text_atomically
 
 SETS = {"tuning": 300, "judging": 400}
 """Generator seed of each kitchen set; the two seeds' kitchens never coincide."""
@@ -85,11 +86,15 @@ def config_for(setting: str, kitchen: str, seed: int) -> TrainConfig:
     # A value may hold commas itself (hidden=[128,128]): split only before the next FIELD=.
     for change in filter(None, re.split(r",(?=[a-z_]+=)", changes)):
         name, _, text = change.partition("=")
-        values[name] = json.loads(text)
+        try:
+            values[name] = json.loads(text)
+        except json.JSONDecodeError:
+            raise ValueError(f"--settings: {name}: {text!r} is not a JSON value") from None
     return dataclasses.replace(config, **values)
 
 
-def one_run(setting: str, kitchen: str, seed: int, run_dir: str, keep: bool) -> dict[str, Any]:
+def one_run(setting: str, kitchen: str, seed: int, run_dir: str, keep: bool,
+            digest: str | None = None) -> dict[str, Any]:
     """Train one kitchen with one setting and seed, in a worker process.
 
     Args:
@@ -98,15 +103,21 @@ def one_run(setting: str, kitchen: str, seed: int, run_dir: str, keep: bool) -> 
         seed: The run's seed.
         run_dir: The run's directory, which must not hold a run.
         keep: Keep the directory afterwards.
+        digest: The config digest the scheduler planned; the worker builds the config anew.
 
     Returns:
         The run's row: its config digest, verdict, actions, episodes, restarts, env steps and seconds.
+
+    Raises:
+        RuntimeError: If the config's digest is not the planned one (the code changed meanwhile).
     """
     # Imported here: torch loads in the worker, not in the process that only schedules and reports.
     from agent.evaluate import Rollout, is_optimal
     from agent.train import train
 
     config = config_for(setting, kitchen, seed)
+    if digest is not None and config.digest() != digest:
+        raise RuntimeError(f"{setting} on {kitchen}: the config changed since the benchmark planned it")
     started = time.perf_counter()
     doc = train(config, Path(run_dir), progress=False)
     wall = time.perf_counter() - started
@@ -198,7 +209,7 @@ def report(rows: list[dict[str, Any]], meta: dict[str, dict[str, Any]]) -> str:
                    f"{s['unsolved']} runs never succeeded (goal 0)",
                    "worst: a run never succeeded (goal: <= 2 actions above the optimum)"
                    if s["unsolved"] else f"worst {s['worst_excess']:g} actions above the optimum (goal <= 2)",
-                   f"slowest run {s['max_s']:.0f} s (goal <= 600)"]
+                   f"slowest run {s['max_s']:.1f} s (goal <= 600)"]
         lines.append("\n" + "; ".join(verdict) + ".")
         misses = [miss(r, meta) for r in mine if not r["optimal"]]
         if misses:
@@ -228,15 +239,22 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results = out / "results.jsonl"
-    done = read_rows(results)
     settings = [s for s in args.settings.split(";") if s]
-    seeds = [int(s) for s in args.seeds.split(",")]
+    try:
+        seeds = [int(s) for s in args.seeds.split(",")]
+    except ValueError:
+        p.exit(2, f"robustness.py: error: --seeds: {args.seeds!r} is not comma-separated integers\n")
+    try:
+        done = read_rows(results)
+    except ValueError as exc:
+        p.exit(2, f"robustness.py: error: {exc}\n")
     # A run is known by its config's digest, not its setting's label: a label such as "default"
     # names other configs once the defaults change, and two labels of one config train once.
     try:
         wanted = {(s, k, seed): config_for(s, k, seed).digest() for seed in seeds for s in settings for k in meta}
     except (TypeError, ValueError) as exc:
-        p.error(str(exc) if str(exc).startswith("--settings") else f"--settings: {exc}")
+        message = str(exc) if str(exc).startswith("--settings") else f"--settings: {exc}"
+        p.exit(2, f"robustness.py: error: {message}\n")
     known = {(r["digest"], r["kitchen"], r["seed"]): r for r in done}
     todo = {(d, k, seed): s for (s, k, seed), d in wanted.items() if (d, k, seed) not in known}
     if not args.report and todo:
@@ -247,7 +265,7 @@ def main() -> None:
                 run_dir = out / "runs" / f"{hashlib.sha256(repr((digest, k, seed)).encode()).hexdigest()[:12]}"
                 # Not recorded, so a directory left here is an interrupted run's: start it again.
                 shutil.rmtree(run_dir, ignore_errors=True)
-                futures.append(pool.submit(one_run, s, k, seed, str(run_dir), args.keep))
+                futures.append(pool.submit(one_run, s, k, seed, str(run_dir), args.keep, digest))
             for future in as_completed(futures):
                 try:
                     row = future.result()
@@ -264,6 +282,9 @@ def main() -> None:
     chosen = [{**known[(d, k, seed)], "setting": s} for (s, k, seed), d in wanted.items() if (d, k, seed) in known]
     if chosen:
         print(report(chosen, meta))
+    else:
+        print(f"no recorded runs in {results} match --set {args.set} --settings {args.settings!r} "
+              f"--seeds {args.seeds}", file=sys.stderr)
 
 
 def read_rows(results: Path) -> list[dict[str, Any]]:
@@ -288,7 +309,9 @@ def read_rows(results: Path) -> list[dict[str, Any]]:
             row = json.loads(line)
         except json.JSONDecodeError:
             if i == len(lines) - 1:
-                print(f"{results}: leaving out its cut-off last line", file=sys.stderr)
+                # Dropped from the file too, or the next row would be appended to the fragment.
+                print(f"{results}: dropping its cut-off last line", file=sys.stderr)
+                write_text_atomically(results, "".join(f"{kept}\n" for kept in lines[:-1]))
                 break
             raise ValueError(f"{results}: line {i + 1} is not JSON") from None
         if "digest" not in row:

@@ -27,6 +27,8 @@ def test_changed_fields_may_hold_commas_and_previous_keeps_the_old_defaults():
     assert robustness.config_for("previous", "grab-apple", 0).digest() == "49be1864b7495cb5"
     with pytest.raises(ValueError, match="--settings"):
         robustness.config_for("tuned", "grab-apple", 0)
+    with pytest.raises(ValueError, match="n_step: 'abc' is not a JSON value"):
+        robustness.config_for("default+n_step=abc", "grab-apple", 0)
 
 
 def _row(kitchen, seed, actions, optimum, success=True, wall=10.0):
@@ -55,6 +57,7 @@ def test_recorded_rows_leave_out_a_cut_off_last_line_and_previous_rows_get_their
     results.write_text(json.dumps({**row, "digest": "abc"}) + "\n" + json.dumps(old) + "\n" + '{"setting": "de')
     rows = robustness.read_rows(results)
     assert [r["digest"] for r in rows] == ["abc", robustness.config_for("previous", "grab-apple", 0).digest()]
+    assert results.read_text().endswith("\n") and len(results.read_text().splitlines()) == 2  # fragment gone
     results.write_text('{"cut\n' + json.dumps(old) + "\n")
     with pytest.raises(ValueError, match="line 1"):
         robustness.read_rows(results)
