@@ -256,7 +256,11 @@ class Trainer:
         self.round = 0
 
     def _new_buffer(self) -> ReplayBuffer:
-        """Start an empty replay buffer and the n-step accumulator that feeds it; return the buffer."""
+        """Start an empty replay buffer, the n-step accumulator that feeds it and fresh visit counts.
+
+        Returns:
+            The buffer.
+        """
         self.buffer = ReplayBuffer(self.config.buffer_size, self.obs_dim)
         self.nstep = NStepAccumulator(self.buffer, self.config.n_step, self.config.gamma)
         self.bonus = CountBonus(self.config.count_bonus)
@@ -355,7 +359,8 @@ class Trainer:
         if self.learner is not None and self.buffer is not None:
             state["learner"] = self.learner.state_dict()
             state["buffer"] = self.buffer.state_dict()
-            state["bonus"] = {k: torch.from_numpy(v) for k, v in self.bonus.state_dict().items()}
+            if self.config.count_bonus:
+                state["bonus"] = {k: torch.from_numpy(v) for k, v in self.bonus.state_dict().items()}
         meta = {"kind": STATE_KIND, "config_digest": self.config.digest(), "phase": self.phase, "round": self.round,
                 "t": self.t, **self.stopping.state_dict(), "rows": self.rows,
                 "kitchens": [asdict(k) for k in self.kitchens],

@@ -93,31 +93,24 @@ def config_for(setting: str, kitchen: str, seed: int) -> TrainConfig:
     return dataclasses.replace(config, **values)
 
 
-def one_run(setting: str, kitchen: str, seed: int, run_dir: str, keep: bool,
-            digest: str | None = None) -> dict[str, Any]:
+def one_run(setting: str, config_doc: dict[str, Any], run_dir: str, keep: bool) -> dict[str, Any]:
     """Train one kitchen with one setting and seed, in a worker process.
 
     Args:
-        setting: As `config_for` takes it.
-        kitchen: The kitchen's spec path.
-        seed: The run's seed.
+        setting: The setting's label, for the row.
+        config_doc: The run's config, as `TrainConfig.to_json` gives it (the scheduler built it once).
         run_dir: The run's directory, which must not hold a run.
         keep: Keep the directory afterwards.
-        digest: The config digest the scheduler planned; the worker builds the config anew.
 
     Returns:
         The run's row: its config digest, verdict, actions, episodes, restarts, env steps and seconds.
-
-    Raises:
-        RuntimeError: If the config's digest is not the planned one (the code changed meanwhile).
     """
     # Imported here: torch loads in the worker, not in the process that only schedules and reports.
     from agent.evaluate import Rollout, is_optimal
     from agent.train import train
 
-    config = config_for(setting, kitchen, seed)
-    if digest is not None and config.digest() != digest:
-        raise RuntimeError(f"{setting} on {kitchen}: the config changed since the benchmark planned it")
+    config = TrainConfig.from_json(config_doc)
+    kitchen, seed = config.kitchens[0], config.seed
     started = time.perf_counter()
     doc = train(config, Path(run_dir), progress=False)
     wall = time.perf_counter() - started
@@ -251,21 +244,22 @@ def main() -> None:
     # A run is known by its config's digest, not its setting's label: a label such as "default"
     # names other configs once the defaults change, and two labels of one config train once.
     try:
-        wanted = {(s, k, seed): config_for(s, k, seed).digest() for seed in seeds for s in settings for k in meta}
+        configs = {(s, k, seed): config_for(s, k, seed) for seed in seeds for s in settings for k in meta}
     except (TypeError, ValueError) as exc:
         message = str(exc) if str(exc).startswith("--settings") else f"--settings: {exc}"
         p.exit(2, f"robustness.py: error: {message}\n")
+    wanted = {key: config.digest() for key, config in configs.items()}
     known = {(r["digest"], r["kitchen"], r["seed"]): r for r in done}
-    todo = {(d, k, seed): s for (s, k, seed), d in wanted.items() if (d, k, seed) not in known}
+    todo = {(d, k, seed): (s, configs[s, k, seed]) for (s, k, seed), d in wanted.items() if (d, k, seed) not in known}
     if not args.report and todo:
         print(f"{len(todo)} runs to go ({len(known)} recorded in {results})", file=sys.stderr, flush=True)
         with ProcessPoolExecutor(args.jobs, mp_context=get_context("spawn"), max_tasks_per_child=1) as pool:
             futures = []
-            for (digest, k, seed), s in todo.items():
+            for (digest, k, seed), (s, config) in todo.items():
                 run_dir = out / "runs" / f"{hashlib.sha256(repr((digest, k, seed)).encode()).hexdigest()[:12]}"
                 # Not recorded, so a directory left here is an interrupted run's: start it again.
                 shutil.rmtree(run_dir, ignore_errors=True)
-                futures.append(pool.submit(one_run, s, k, seed, str(run_dir), args.keep, digest))
+                futures.append(pool.submit(one_run, s, config.to_json(), str(run_dir), args.keep))
             for future in as_completed(futures):
                 try:
                     row = future.result()
