@@ -25,6 +25,10 @@ from kitchen_sim.core.files import check_writable
 from kitchen_sim.episodes.run import RunPolicy
 from kitchen_sim.scenes import KITCHEN_NAMES, spec_path
 
+CONFIG_FLAGS = ("episodes", "seed", "obs_mode", "until_optimal", "patience", "plateau", "restarts", "train_start",
+                "strategy", "repeat", "memory_size", "ewc_lambda", "distill_weight")
+"""The ``train`` flags that set a config field of the same name (a flag left out keeps the protocol's default)."""
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     """Add the ``train`` and ``evaluate`` commands.
@@ -47,6 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"sequential: transitions kept per finished kitchen (default {defaults.memory_size})")
     p.add_argument("--ewc-lambda", type=float, default=None,
                    help=f"sequential, --strategy ewc: the penalty's strength (default {defaults.ewc_lambda:g})")
+    p.add_argument("--distill-weight", type=float, default=None,
+                   help=f"sequential, --strategy distill: the distillation loss's weight "
+                        f"(default {defaults.distill_weight:g})")
     p.add_argument("--episodes", type=int, default=None,
                    help=f"most episodes per kitchen and attempt, N (default {defaults.episodes}); a restart "
                         "starts a fresh attempt with the whole budget")
@@ -122,8 +129,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     """
     values = cli_values(args.protocol or "per-kitchen", paper=getattr(args, "paper", False))
     values["kitchens"] = parse_kitchens(args.kitchens)
-    for name in ("episodes", "seed", "obs_mode", "until_optimal", "patience", "plateau", "restarts", "train_start",
-                 "strategy", "repeat", "memory_size", "ewc_lambda"):
+    for name in CONFIG_FLAGS:
         if getattr(args, name) is not None:
             values[name] = getattr(args, name)
     return TrainConfig(**values)
@@ -133,8 +139,7 @@ def train_command(args: argparse.Namespace) -> int:
     """Train a new run, or resume one."""
     started = time.perf_counter()
     if args.resume is not None:
-        names = ("kitchens", "protocol", "episodes", "seed", "obs_mode", "train_start", "until_optimal", "patience",
-                 "plateau", "restarts", "strategy", "repeat", "memory_size", "ewc_lambda", "out")
+        names = ("kitchens", "protocol", *CONFIG_FLAGS, "out")
         given = [f"--{n.replace('_', '-')}" for n in names
                  if getattr(args, n) is not None] + (["--paper"] if args.paper else [])
         if given:
@@ -295,8 +300,7 @@ def sweep_command(args: argparse.Namespace) -> int:
 def _as_flag(message: str) -> str:
     """Name a config field's error by the ``train`` flag that set it, where one did (``--episodes: ...``)."""
     field, sep, rest = message.partition(":")
-    flags = {"episodes", "seed", "patience", "plateau", "restarts", "obs_mode", "train_start", "kitchens", "strategy",
-             "repeat", "memory_size", "ewc_lambda"}
+    flags = {"kitchens", *CONFIG_FLAGS}
     return f"--{field.replace('_', '-')}{sep}{rest}" if sep and field in flags else message
 
 

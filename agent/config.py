@@ -26,7 +26,7 @@ GOAL_CONDITIONED = ("goal", "egocentric")
 """Observation modes that show the current sub-goal: the ones one network for many kitchens can use."""
 START_MODES = (*ENV_START_MODES, "alternate")
 """Training starts: the env's, or ``alternate`` (random, then fixed, in turn)."""
-STRATEGIES = ("finetune", "replay", "agem", "gem", "ewc")
+STRATEGIES = ("finetune", "replay", "agem", "gem", "ewc", "distill")
 """How the sequential protocol guards earlier kitchens (``docs/continual.md``)."""
 MAX_EPISODES = 1_000_000
 """The most episodes per kitchen a run may ask for (a bound, so a typo is not a run of years)."""
@@ -34,12 +34,13 @@ MAX_EPISODES = 1_000_000
 
 ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0, "dueling": False, "strategy": "finetune",
                                "repeat": 1, "memory_size": 1000, "probe_interval": 100,
-                               "ewc_lambda": 100.0, "fisher_batches": 10}
+                               "ewc_lambda": 100.0, "fisher_batches": 10, "distill_weight": 10.0}
 """Fields added after `TrainConfig.digest`'s scheme, each with the value a ``config.json`` written before
 it is read with. `digest` leaves a field out at that value, so the runs written before the field keep
 their digest and their checkpoints still load; any other value is hashed."""
 
-SEQUENTIAL_ONLY = ("strategy", "repeat", "memory_size", "probe_interval", "ewc_lambda", "fisher_batches")
+SEQUENTIAL_ONLY = ("strategy", "repeat", "memory_size", "probe_interval", "ewc_lambda", "fisher_batches",
+                   "distill_weight")
 """The sequential protocol's fields, which another protocol refuses at any value but their default."""
 
 
@@ -74,6 +75,9 @@ class TrainConfig:
 
     fisher_batches: int = 10
     """Sequential protocol, ``ewc``: minibatches of a finished kitchen's memory its Fisher estimate averages."""
+
+    distill_weight: float = 10.0
+    """Sequential protocol, ``distill``: the weight of the distillation loss beside the TD loss (1 and 10 tried)."""
 
     probe_interval: int = 100
     """Sequential protocol: every this many updates of a phase after the first, measure whether the
@@ -241,7 +245,7 @@ class TrainConfig:
             raise ValueError(f"kitchens: two kitchens share a short name in {names}")
         for name in ("episodes", "max_steps", "batch_size", "buffer_size", "patience", "eval_interval",
                      "checkpoint_interval", "n_step", "repeat", "memory_size",
-                     "probe_interval", "fisher_batches"):
+                     "probe_interval", "fisher_batches", "distill_weight"):
             if getattr(self, name) <= 0:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
         if self.episodes > MAX_EPISODES:
@@ -286,6 +290,9 @@ class TrainConfig:
                 if getattr(self, name) != ADDED_LATER[name]:
                     raise ValueError(f"{name}: only the ewc strategy has one (got {getattr(self, name)!r} with "
                                      f"strategy {self.strategy!r})")
+        if self.strategy != "distill" and self.distill_weight != ADDED_LATER["distill_weight"]:
+            raise ValueError(f"distill_weight: only the distill strategy has one (got {self.distill_weight!r} with "
+                             f"strategy {self.strategy!r})")
         if len(self.kitchens) < 2:
             raise ValueError("kitchens: the sequential protocol needs at least two kitchens, got "
                              f"{list(self.kitchens)}")
@@ -298,7 +305,7 @@ class TrainConfig:
         if self.eval_target:
             # The online network is the one that carries on into the next phase and is scored.
             raise ValueError("eval_target: the sequential protocol judges the online network only")
-        if self.strategy in ("agem", "gem", "ewc") and self.fast_update:
+        if self.strategy in ("agem", "gem", "ewc", "distill") and self.fast_update:
             raise ValueError(f"fast_update: the {self.strategy} strategy works on autograd's gradients; turn "
                              "fast_update off")
 

@@ -33,15 +33,26 @@ from agent.continual_metrics import transfer_metrics
 from agent.evaluate import greedy_rollout, zero_shot_row
 from agent.ewc import Anchor
 from agent.learner import DoubleDQN
-from agent.memories import Memory, load_memory, memory_path
+from agent.memories import Memory, Teacher, load_memory, memory_path
 from agent.replay_buffer import Batch, ReplayBuffer
 from agent.replay_mixing import memory_batch, mixed_batch
 from agent.rundir import CONTINUAL, kitchen_names
+from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.core.files import write_text_atomically
 from kitchen_sim.env.kitchen_env import KitchenEnv
 
 SCORES = ("success", "optimal_ratio")
 """The two scores of each performance matrix, as `zero_shot_row` names them."""
+
+
+def _recording(policy: Callable[[np.ndarray], int], into: list[np.ndarray]) -> Callable[[np.ndarray], int]:
+    """Return ``policy`` acting as before, but keeping a float32 copy of every observation it sees."""
+
+    def act(obs: np.ndarray) -> int:
+        into.append(obs.astype(np.float32, copy=True))
+        return policy(obs)
+
+    return act
 
 
 class ContinualRecord:
@@ -91,7 +102,7 @@ class ContinualRecord:
             ``(batch, references)``: ``replay`` mixes the earlier memories into the batch
             (`mixed_batch`); ``agem`` draws one reference batch from them all (`memory_batch`),
             ``gem`` one of B transitions from each; None before any other kitchen has finished,
-            and for ``finetune`` and ``ewc`` (which sample the buffer alone).
+            and for ``finetune``, ``ewc`` and ``distill`` (which sample the buffer alone).
         """
         size = self.config.batch_size
         earlier = self.earlier(kitchen)
@@ -103,6 +114,14 @@ class ContinualRecord:
         if self.config.strategy == "gem" and earlier:
             return batch, [m.sample(size, rng) for m in earlier]
         return batch, None
+
+    def teacher(self, kitchen: int) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """``distill``: every other finished kitchen's `Teacher`, joined; None for other strategies or before one."""
+        teachers = [m.teacher for m in self.earlier(kitchen) if m.teacher is not None]
+        if self.config.strategy != "distill" or not teachers:
+            return None
+        return (torch.from_numpy(np.concatenate([t.obs for t in teachers])),
+                torch.from_numpy(np.concatenate([t.q for t in teachers])))
 
     def learn(self, learner: DoubleDQN, buffer: ReplayBuffer, phase: int, rng: np.random.Generator) -> None:
         """Take one update of a phase with the strategy's batches, probing it every ``probe_interval`` updates.
@@ -123,7 +142,7 @@ class ContinualRecord:
         kitchen = self.trained[phase]
         batch, reference = self.batches(buffer, kitchen, rng)
         anchors = [self.anchors[j] for j in sorted(self.anchors) if j != kitchen]
-        learner.update(batch, reference, anchors or None)
+        learner.update(batch, reference, anchors or None, self.teacher(kitchen))
         if probe is not None:
             with torch.no_grad():
                 after = float(learner.loss(probe, targets))
@@ -145,21 +164,25 @@ class ContinualRecord:
             self._probe = (phase, memory_batch(earlier, self.config.batch_size, rng) if earlier else None)
         return self._probe[1]
 
-    def score(self, policy: Callable[[np.ndarray], int], optimal: list[int]) -> list[dict[str, Any]]:
+    def score(self, policy: Callable[[np.ndarray], int], optimal: list[int],
+              seen: dict[int, list[np.ndarray]] | None = None) -> list[dict[str, Any]]:
         """Roll the greedy policy out once from every kitchen's fixed start.
 
         Args:
             policy: Observation to action.
             optimal: Each kitchen's optimal plan length, in the config's order.
+            seen: Kitchen indices whose rollout's observations to collect, into the lists given.
 
         Returns:
             One `zero_shot_row` per kitchen.
         """
         rows = []
-        for scene, name, length in zip(self.config.kitchens, self.names, optimal, strict=True):
+        seen = seen or {}
+        for k, (scene, name, length) in enumerate(zip(self.config.kitchens, self.names, optimal, strict=True)):
             env = KitchenEnv.from_config(self.config.env_config(scene))
+            act = _recording(policy, seen[k]) if k in seen else policy
             try:
-                rows.append(zero_shot_row(name, greedy_rollout(env, policy, self.config.max_steps), length))
+                rows.append(zero_shot_row(name, greedy_rollout(env, act, self.config.max_steps), length))
             finally:
                 env.close()
         return rows
@@ -178,7 +201,12 @@ class ContinualRecord:
             optimal: Each kitchen's optimal plan length.
         """
         phase = len(self.rows)
-        memory = Memory.from_buffer(buffer, self.config.memory_size)
+        observed: list[np.ndarray] = []
+        row = self.score(learner.greedy, optimal, {kitchen: observed})
+        obs = np.stack(observed)
+        with torch.no_grad():
+            q = learner.online(torch.from_numpy(obs)).numpy()
+        memory = Memory.from_buffer(buffer, self.config.memory_size, Teacher(obs, q))
         memory.save(memory_path(self.run_dir, self.names[kitchen]), self.config.obs_mode)
         self.memories[kitchen] = memory
         if self.config.strategy == "ewc":
@@ -187,7 +215,7 @@ class ContinualRecord:
             self.anchors[kitchen] = learner.anchor([memory.sample(self.config.batch_size, rng)
                                                     for _ in range(self.config.fisher_batches)])
         self._count_phases(phase + 1)
-        self.rows.append(self.score(learner.greedy, optimal))
+        self.rows.append(row)
         write_text_atomically(self.run_dir / CONTINUAL, json.dumps(self.document(), indent=2) + "\n")
 
     def document(self) -> dict[str, Any]:
@@ -242,6 +270,11 @@ class ContinualRecord:
             CheckpointError: If a memory file is missing, corrupt, of another observation layout or
                 holds values this run could not have stored; the message names the file.
         """
-        self.memories = {k: load_memory(memory_path(self.run_dir, self.names[k]), self.config.obs_mode,
-                                        n_actions=n_actions, n_step=self.config.n_step)
-                         for k in sorted(set(self.trained[:phases_done]))}
+        self.memories = {}
+        for k in sorted(set(self.trained[:phases_done])):
+            path = memory_path(self.run_dir, self.names[k])
+            memory = load_memory(path, self.config.obs_mode, n_actions=n_actions, n_step=self.config.n_step)
+            if self.config.strategy == "distill" and memory.teacher is None:
+                raise CheckpointError(f"{path}: no teacher arrays (teacher_obs, teacher_q), which the distill "
+                                      "strategy needs")
+            self.memories[k] = memory

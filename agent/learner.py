@@ -7,7 +7,8 @@ soft target update after every step. ``TrainConfig.fast_update`` swaps the middl
 fewer and smaller matrix products; the optimiser step and the target update are shared. Given a
 reference batches (the sequential protocol's ``agem`` and ``gem`` strategies), the autograd gradient
 is projected against theirs before the step (`agent.agem.project`, `agent.gem.project`); given anchors
-(``ewc``), `agent.ewc.penalty` joins the loss.
+(``ewc``), `agent.ewc.penalty` joins the loss; given a teacher (``distill``), the mean squared
+error between the network's Q-values and the teacher's joins it, weighted by ``distill_weight``.
 """
 
 from __future__ import annotations
@@ -182,8 +183,8 @@ class DoubleDQN:
             return int(rng.integers(self.n_actions))
         return self.greedy(obs)
 
-    def update(self, batch: Batch, references: list[Batch] | None = None, anchors: list[Anchor] | None = None
-               ) -> torch.Tensor:
+    def update(self, batch: Batch, references: list[Batch] | None = None, anchors: list[Anchor] | None = None,
+               teacher: tuple[torch.Tensor, torch.Tensor] | None = None) -> torch.Tensor:
         """Take one gradient step on a minibatch, then soft-update the target network.
 
         Args:
@@ -195,6 +196,9 @@ class DoubleDQN:
                 projection. Not with ``fast_update``.
             anchors: EWC's earlier kitchens: their penalty (strength ``ewc_lambda``) is added to the loss
                 that is differentiated; the loss returned is the TD loss alone. Not with ``fast_update``.
+            teacher: ``distill``: ``(obs [M, D], q [M, A])``, earlier kitchens' observations and the Q-values
+                their phases ended with; ``distill_weight`` times the mean squared error of the network's
+                Q-values against them joins the loss differentiated. Not with ``fast_update``.
 
         Returns:
             The loss (a 0-d tensor without gradient).
@@ -207,10 +211,12 @@ class DoubleDQN:
         else:
             loss = self.loss(batch)
             self.optimizer.zero_grad()
+            total = loss
             if anchors:
-                (loss + penalty(self._online_params, anchors, self.config.ewc_lambda)).backward()
-            else:
-                loss.backward()
+                total = total + penalty(self._online_params, anchors, self.config.ewc_lambda)
+            if teacher is not None:
+                total = total + self.config.distill_weight * torch.mean((self.online(teacher[0]) - teacher[1]) ** 2)
+            total.backward()
             if references:
                 self._project_gradient(references)
         self.optimizer.step()

@@ -2,8 +2,10 @@
 
 When a phase ends, the last ``memory_size`` transitions of its replay buffer become its kitchen's
 memory, which later phases sample (``replay`` mixes it into their batches, ``agem`` computes its
-reference gradient on it). Each memory is written to ``RUN/memories/<kitchen>.npz``, one uncompressed
-``numpy.savez`` archive holding only plain arrays, so it loads with ``allow_pickle=False``:
+reference gradient on it), kept with its `Teacher`: the greedy policy's Q-values along its test
+rollout, which ``distill`` holds later phases to. Each memory is written to
+``RUN/memories/<kitchen>.npz``, one uncompressed ``numpy.savez`` archive holding only plain arrays,
+so it loads with ``allow_pickle=False``:
 
 ======================  ==================  ======================================================
 array                   dtype, shape        meaning
@@ -18,12 +20,16 @@ array                   dtype, shape        meaning
 ``terminated``          float32, [N]        1 where the task was completed (no bootstrap)
 ``truncated``           float32, [N]        1 where the step limit cut the episode
 ``horizons``            float32, [N]        the env steps the transition spans
+``teacher_obs``         float32, [M, D]     optional: the observations of the kitchen's greedy
+                                            rollout from its fixed start as the phase ended
+``teacher_q``           float32, [M, A]     optional: the network's Q-values there, then
 ======================  ==================  ======================================================
 
-Rows are oldest first. A file that is missing, truncated, not an ``.npz`` archive, of another format
-version or of another observation layout, or whose arrays hold values the run could not have stored
-(an action outside its action space, a non-finite float, a flag other than 0 or 1, a horizon outside
-[1, ``n_step``]) is a `CheckpointError` that names it.
+Rows are oldest first. The two teacher arrays come together or not at all; ``distill`` needs them.
+A file that is missing, truncated, not an ``.npz`` archive, of another format version or of another
+observation layout, or whose arrays hold values the run could not have stored (an action outside its
+action space, a non-finite float, a flag other than 0 or 1, a horizon outside [1, ``n_step``], teacher
+Q-values for another action count) is a `CheckpointError` that names it.
 """
 
 from __future__ import annotations
@@ -48,6 +54,8 @@ MEMORIES = "memories"
 DTYPES = {"obs": np.float32, "actions": np.int64, "rewards": np.float32, "next_obs": np.float32,
           "terminated": np.float32, "truncated": np.float32, "horizons": np.float32}
 """Each transition array and its dtype, in `ReplayBuffer.FIELDS` order."""
+TEACHER = ("teacher_obs", "teacher_q")
+"""The optional arrays of the kitchen's greedy policy as its phase ended (`Teacher`)."""
 
 
 def memory_path(run_dir: str | os.PathLike[str], kitchen: str) -> Path:
@@ -56,22 +64,38 @@ def memory_path(run_dir: str | os.PathLike[str], kitchen: str) -> Path:
 
 
 @dataclass(frozen=True, eq=False)
+class Teacher:
+    """A kitchen's greedy policy as its phase ended, where its test rollout went.
+
+    Attributes:
+        obs: ``[M, D]`` the observations of the greedy rollout from the kitchen's fixed start.
+        q: ``[M, A]`` the network's Q-values on them then.
+    """
+
+    obs: np.ndarray
+    q: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
 class Memory:
-    """A kitchen's kept transitions, sampled uniformly with replacement.
+    """A kitchen's kept transitions, sampled uniformly with replacement, and optionally its teacher.
 
     Attributes:
         arrays: One array per name of `DTYPES`, all of the same length.
+        teacher: The greedy policy as the kitchen's phase ended; None in a file written without it.
     """
 
     arrays: dict[str, np.ndarray]
+    teacher: Teacher | None = None
 
     @classmethod
-    def from_buffer(cls, buffer: ReplayBuffer, size: int) -> Memory:
+    def from_buffer(cls, buffer: ReplayBuffer, size: int, teacher: Teacher | None = None) -> Memory:
         """Keep the last ``size`` transitions of a replay buffer (all of them if it holds fewer).
 
         Args:
             buffer: A non-empty replay buffer.
             size: The most transitions to keep.
+            teacher: The greedy policy to keep with them, if any.
 
         Returns:
             The memory, oldest transition first.
@@ -79,7 +103,7 @@ class Memory:
         n = min(size, len(buffer))
         # The ring's newest row is just before its write position.
         index = (buffer.pos - n + np.arange(n)) % buffer.capacity
-        return cls({name: getattr(buffer, name)[index].copy() for name in DTYPES})
+        return cls({name: getattr(buffer, name)[index].copy() for name in DTYPES}, teacher)
 
     def __len__(self) -> int:
         return len(self.arrays["actions"])
@@ -108,8 +132,9 @@ class Memory:
             The path written.
         """
         data = io.BytesIO()
+        teacher = {} if self.teacher is None else {"teacher_obs": self.teacher.obs, "teacher_q": self.teacher.q}
         np.savez(data, format_version=np.int64(FORMAT_VERSION), obs_mode=np.str_(obs_mode),
-                 obs_size=np.int64(obs_size(obs_mode)), **self.arrays)
+                 obs_size=np.int64(obs_size(obs_mode)), **self.arrays, **teacher)
         return write_bytes_atomically(path, data.getvalue())
 
 
@@ -148,7 +173,8 @@ def _read(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
         if not isinstance(archive, np.lib.npyio.NpzFile):  # an .npy array under an .npz name
             raise CheckpointError(f"{path}: not a memory file (one {type(archive).__name__}, not an .npz archive)")
         with archive:
-            return {name: archive[name] for name in ("format_version", "obs_mode", "obs_size", *DTYPES)}
+            optional = [name for name in TEACHER if name in archive.files]
+            return {name: archive[name] for name in ("format_version", "obs_mode", "obs_size", *DTYPES, *optional)}
     except KeyError as exc:
         raise CheckpointError(f"{path}: not a memory file (no array {exc})") from None
     except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
@@ -198,4 +224,23 @@ def _checked(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], obs_mo
     if not ((horizons >= 1) & (horizons <= n_step) & (horizons == np.round(horizons))).all():
         raise CheckpointError(f"{path}: array horizons holds a value that is not a whole number in [1, {n_step}] "
                               "(the run's n_step)")
-    return Memory({name: arrays[name] for name in DTYPES})
+    return Memory({name: arrays[name] for name in DTYPES}, _teacher(path, arrays, expected, n_actions))
+
+
+def _teacher(path: str | os.PathLike[str], arrays: dict[str, np.ndarray], size: int, n_actions: int
+             ) -> Teacher | None:
+    """Check a memory file's teacher arrays (`load_memory`): both or neither, of matching shapes, finite."""
+    present = [name for name in TEACHER if name in arrays]
+    if not present:
+        return None
+    if len(present) == 1:
+        raise CheckpointError(f"{path}: array {present[0]} without {({*TEACHER} - {*present}).pop()}")
+    obs, q = arrays["teacher_obs"], arrays["teacher_q"]
+    m = len(obs) if obs.ndim else 0
+    for name, value, shape in (("teacher_obs", obs, (m, size)), ("teacher_q", q, (m, n_actions))):
+        if value.dtype != np.float32 or value.shape != shape or m == 0:
+            raise CheckpointError(f"{path}: array {name} is {value.dtype} {value.shape}, expected float32 "
+                                  f"(M, {shape[1]}) with the same M >= 1 rows as the other teacher array")
+        if not np.isfinite(value).all():
+            raise CheckpointError(f"{path}: array {name} holds a value that is not finite")
+    return Teacher(obs, q)

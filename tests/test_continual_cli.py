@@ -46,14 +46,14 @@ def _in_the_paper_layout(path) -> None:
     Memory(arrays).save(path, "paper")
 
 
-def _cut_after_a_checkpoint_in_the_second_phase(interrupted_train, run) -> None:
-    """Train an agem run of 5 episodes a phase, checkpointed every 2, interrupted in phase 1's fourth episode.
+def _cut_after_a_checkpoint_in_the_second_phase(interrupted_train, run, strategy: str = "agem") -> None:
+    """Train a run of 5 episodes a phase, checkpointed every 2, interrupted in phase 1's fourth episode.
 
     ``metrics.csv`` then holds one row more than the state (phase 1's third episode), so a resume that
     cut it back before failing would change it.
     """
     config = TrainConfig(kitchens=("grab-apple", "coffee-on"), protocol="sequential", obs_mode="goal",
-                         strategy="agem", episodes=5, max_steps=20, checkpoint_interval=2, buffer_size=500,
+                         strategy=strategy, episodes=5, max_steps=20, checkpoint_interval=2, buffer_size=500,
                          memory_size=30, batch_size=16, learning_starts=16)
     interrupted_train(config, run, at=9)
 
@@ -93,6 +93,21 @@ def test_a_bad_memory_file_stops_a_resume_with_one_line_and_overwrites_nothing(t
     assert {p: p.read_bytes() for p in run.rglob("*") if p.is_file()} == before
 
 
+def test_a_distill_resume_refuses_a_memory_file_without_its_teacher(tmp_path, interrupted_train, capsys):
+    run = tmp_path / "run"
+    _cut_after_a_checkpoint_in_the_second_phase(interrupted_train, run, "distill")
+    path = run / "memories" / "grab-apple.npz"
+    with np.load(path, allow_pickle=False) as archive:
+        assert "teacher_q" in archive.files
+        Memory({name: archive[name] for name in DTYPES}).save(path, "goal")  # the same transitions, untaught
+    capsys.readouterr()
+    before = {p: p.read_bytes() for p in run.rglob("*") if p.is_file()}
+    assert main(["train", "--resume", str(run), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "grab-apple.npz: no teacher arrays (teacher_obs, teacher_q)" in err[0], err
+    assert {p: p.read_bytes() for p in run.rglob("*") if p.is_file()} == before
+
+
 @pytest.mark.parametrize("flags, message", [
     (["--strategy", "replay"], "--strategy: only the sequential protocol has one"),
     (["--repeat", "2"], "--repeat: only the sequential protocol has one"),
@@ -103,6 +118,10 @@ def test_a_bad_memory_file_stops_a_resume_with_one_line_and_overwrites_nothing(t
     (["--memory-size", "10"], "--memory-size: only the sequential protocol has one"),
     (["--ewc-lambda", "5"], "--ewc-lambda: only the sequential protocol has one"),
     (["--protocol", "sequential", "--strategy", "agem", "--ewc-lambda", "5"], "--ewc-lambda: only the ewc strategy"),
+    (["--protocol", "sequential", "--distill-weight", "5"], "--distill-weight: only the distill strategy"),
+    (["--protocol", "sequential", "--strategy", "distill", "--distill-weight", "-1"],
+     "--distill-weight: must be positive"),
+    (["--distill-weight", "5"], "--distill-weight: only the sequential protocol has one"),
     (["--protocol", "sequential", "--kitchens", "grab-apple"],
      "--kitchens: the sequential protocol needs at least two kitchens"),
 ])

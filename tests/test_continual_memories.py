@@ -6,7 +6,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from agent.memories import DTYPES, Memory, load_memory
+from agent.memories import DTYPES, Memory, Teacher, load_memory
 from agent.replay_buffer import ReplayBuffer
 from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.env.encoding import obs_size
@@ -126,3 +126,46 @@ def test_a_missing_or_foreign_memory_file_is_one_checkpoint_error_naming_it(tmp_
         load_memory(path, "goal", n_actions=4, n_step=N_STEP)
     with pytest.raises(CheckpointError, match=r"m\.npz: array horizons .* \[1, 2\]"):
         load_memory(path, "goal", n_actions=N_ACTIONS, n_step=2)
+
+
+def _taught(path):
+    """A memory file with a three-row teacher of `N_ACTIONS` Q-values."""
+    obs = np.arange(3 * GOAL, dtype=np.float32).reshape(3, GOAL)
+    q = np.linspace(-1, 1, 3 * N_ACTIONS, dtype=np.float32).reshape(3, N_ACTIONS)
+    return Memory.from_buffer(_filled(50, 30), 20, Teacher(obs, q)).save(path, "goal")
+
+
+def test_a_memory_files_teacher_round_trips_and_a_file_without_one_loads_without_it(tmp_path):
+    loaded = _load(_taught(tmp_path / "taught.npz"))
+    assert loaded.teacher is not None
+    assert np.array_equal(loaded.teacher.obs, np.arange(3 * GOAL, dtype=np.float32).reshape(3, GOAL))
+    assert loaded.teacher.q.shape == (3, N_ACTIONS) and loaded.teacher.q[0, 0] == -1.0
+    untaught = Memory.from_buffer(_filled(50, 30), 20).save(tmp_path / "untaught.npz", "goal")
+    assert _load(untaught).teacher is None
+
+
+@pytest.mark.parametrize("damage, message", [
+    (lambda p: _without(p, "teacher_q"), "array teacher_obs without teacher_q"),
+    (lambda p: _rewritten(p, teacher_q=np.zeros((3, N_ACTIONS + 1), np.float32)),
+     r"array teacher_q is float32 \(3, 6\), expected float32 \(M, 5\)"),
+    (lambda p: _rewritten(p, teacher_q=np.zeros((2, N_ACTIONS), np.float32)), r"array teacher_q is float32 \(2, 5\)"),
+    (lambda p: _rewritten(p, teacher_obs=np.zeros((3, GOAL), np.float64)), r"array teacher_obs is float64"),
+    (lambda p: _rewritten(p, teacher_obs=np.zeros((0, GOAL), np.float32), teacher_q=np.zeros((0, 5), np.float32)),
+     r"array teacher_obs is float32 \(0, 301\)"),
+    (lambda p: _rewritten(p, teacher_q=np.full((3, N_ACTIONS), np.nan, np.float32)),
+     "array teacher_q holds a value that is not finite"),
+])
+def test_a_bad_teacher_is_one_checkpoint_error_naming_the_file(tmp_path, damage, message):
+    path = _taught(tmp_path / "m.npz")
+    damage(path)
+    with pytest.raises(CheckpointError, match=message) as error:
+        _load(path)
+    assert str(error.value).startswith(f"{path}: ") and "\n" not in str(error.value)
+
+
+def _without(path, name) -> None:
+    with np.load(path, allow_pickle=False) as archive:
+        arrays = {n: archive[n] for n in archive.files if n != name}
+    data = io.BytesIO()
+    np.savez(data, **arrays)
+    path.write_bytes(data.getvalue())

@@ -12,6 +12,7 @@ import torch
 from agent.checkpoint import load_checkpoint
 from agent.config import STRATEGIES, TrainConfig, cli_values
 from agent.memories import load_memory
+from agent.qnetwork import QNetwork
 from agent.train import resume, train
 
 # Two close kitchens (both optimum 3), tiny phases, a checkpoint every two episodes, no early stop.
@@ -45,10 +46,17 @@ def test_a_sequential_run_trains_one_network_through_its_phases_and_scores_every
     last = continual["evaluations"]["phases"][-1]
     assert [(r["actions"], r["fails"]) for r in last] == [(k["actions"], k["fails"]) for k in doc["kitchens"]]
     assert sorted(p.name for p in (run / "checkpoints").glob("policy*.pt")) == ["policy.pt"]
-    _, policy = load_checkpoint(run / "checkpoints" / "policy.pt", kind="policy")
+    weights, policy = load_checkpoint(run / "checkpoints" / "policy.pt", kind="policy")
     for name in ("grab-apple", "coffee-on"):
         memory = load_memory(run / "memories" / f"{name}.npz", "goal", n_actions=policy["n_actions"], n_step=1)
         assert len(memory) == 30
+    # The last phase's teacher: the final network's Q-values at each observation of its test rollout.
+    teacher = memory.teacher
+    assert len(teacher.obs) == last[1]["actions"]
+    network = QNetwork(teacher.obs.shape[1], policy["n_actions"], config.hidden)
+    network.load_state_dict(weights["online"])
+    with torch.no_grad():
+        assert torch.allclose(network(torch.from_numpy(teacher.obs)), torch.from_numpy(teacher.q))
     from PIL import Image
 
     from agent.continual_plots import CONTINUAL_FIGURES, phase_labels
@@ -61,7 +69,8 @@ def test_a_sequential_run_trains_one_network_through_its_phases_and_scores_every
     assert doc["wall_clock_s"] == pytest.approx(sum(t["wall_clock_s"] for t in doc["training"]), abs=2e-3)
 
 
-@pytest.mark.parametrize("strategy, episodes", [("agem", 5), ("gem", 5), ("replay", 3), ("finetune", 3), ("ewc", 3)])
+@pytest.mark.parametrize("strategy, episodes", [("agem", 5), ("gem", 5), ("replay", 3), ("finetune", 3), ("ewc", 3),
+                                                  ("distill", 5)])
 def test_an_interrupted_sequential_run_resumes_to_the_same_metrics_and_continual_record(
         tmp_path, interrupted_train, strategy, episodes):
     # The fourth episode is in phase 0 after its round-2 state (5 episodes a phase), or the first of phase 1
@@ -74,7 +83,7 @@ def test_an_interrupted_sequential_run_resumes_to_the_same_metrics_and_continual
         assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
 
 
-@pytest.mark.parametrize("strategy", ["agem", "gem", "ewc", "replay"])
+@pytest.mark.parametrize("strategy", ["agem", "gem", "ewc", "replay", "distill"])
 def test_a_sequential_run_cut_mid_way_through_its_second_phase_resumes_to_the_same_files(
         tmp_path, interrupted_train, strategy):
     # 5 episodes a phase, a state every 2: the ninth episode is phase 1's fourth, after its round-2
@@ -112,6 +121,10 @@ def test_strategies_train_differently_once_an_earlier_kitchen_has_a_memory(tmp_p
     ({"strategy": "ewc", "fast_update": True}, "fast_update: the ewc strategy works on autograd's gradients"),
     ({"strategy": "pnn"}, "strategy: 'pnn' is not one of finetune, replay, agem, gem, ewc"),
     ({"strategy": "gem", "fast_update": True}, "fast_update: the gem strategy works on autograd's gradients"),
+    ({"strategy": "distill", "fast_update": True}, "fast_update: the distill strategy works on autograd's"),
+    ({"strategy": "replay", "distill_weight": 1.0}, "distill_weight: only the distill strategy has one"),
+    ({"strategy": "distill", "distill_weight": 0.0}, "distill_weight: must be positive"),
+    ({"protocol": "multitask", "memory_size": 1000, "distill_weight": 1.0}, "distill_weight: only the sequential"),
     ({"strategy": "ewc", "ewc_lambda": -1.0}, "ewc_lambda: must not be negative"),
     ({"repeat": 0}, "repeat: must be positive"),
     ({"memory_size": 0}, "memory_size: must be positive"),
@@ -161,12 +174,25 @@ def test_per_kitchen_training_never_imports_scipy(tmp_path):
     assert result.stdout.strip().splitlines()[-1] == "False", result.stdout
 
 
+TWO_CLOSE = {**cli_values("sequential"), "kitchens": ("grab-apple", "coffee-on"), "eps_decay": 300.0,
+             "episodes": 80, "max_steps": 30, "plateau": 0, "buffer_size": 2000, "memory_size": 300}
+"""A short sequence in which fine-tuning forgets its first kitchen."""
+
+
 @pytest.mark.slow
 def test_finetuning_on_a_second_kitchen_forgets_the_first(tmp_path):
-    values = {**cli_values("sequential"), "kitchens": ("grab-apple", "coffee-on"), "eps_decay": 300.0,
-              "episodes": 80, "max_steps": 30, "plateau": 0, "buffer_size": 2000, "memory_size": 300}
-    train(TrainConfig(**values), tmp_path / "run")
+    train(TrainConfig(**TWO_CLOSE), tmp_path / "run")
     success = json.loads((tmp_path / "run" / "continual.json").read_text())["success"]
     # grab-apple is optimal when its phase ends, and lost by the end of coffee-on's: F is 0.5, the most
     # two kitchens allow (the last one's own phase contributes 0).
     assert success["R"][0][0] == 1.0 and success["R"][1][0] == 0.0 and success["F"] == 0.5
+
+
+@pytest.mark.slow
+def test_distillation_keeps_the_first_kitchen_that_finetuning_forgets(tmp_path):
+    train(TrainConfig(**{**TWO_CLOSE, "strategy": "distill"}), tmp_path / "run")
+    doc = json.loads((tmp_path / "run" / "continual.json").read_text())
+    # The same sequence and seed as above: grab-apple's test rollout is held, step for step.
+    assert doc["success"]["R"][0][0] == doc["success"]["R"][1][0] == 1.0 and doc["success"]["F"] == 0.0
+    first, last = (phase[0] for phase in doc["evaluations"]["phases"])
+    assert (first["actions"], first["fails"]) == (last["actions"], last["fails"]) == (3, 0)

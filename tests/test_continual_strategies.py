@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -236,3 +238,53 @@ def test_gem_with_one_earlier_kitchen_is_agem():
     g, ref = torch.tensor([1.0, 0.0, 2.0]), torch.tensor([-1.0, 1.0, -0.5])
     assert float(g @ ref) < 0
     assert torch.allclose(gem.project(g, ref.unsqueeze(0)), project(g, ref), atol=1e-6)
+
+
+def _distilling(**changes) -> TrainConfig:
+    return TrainConfig(kitchens=("grab-apple", "coffee-on"), protocol="sequential", obs_mode="goal",
+                       strategy="distill", hidden=(16,), lr=1e-2, batch_size=16, learning_starts=16, **changes)
+
+
+def test_a_distill_update_differentiates_the_td_loss_plus_the_weighted_squared_error_to_the_teacher():
+    config = _distilling(distill_weight=3.0)
+    batch = _buffer(1.0).sample(32, np.random.default_rng(0))
+    teacher_obs = _buffer(2.0).sample(5, np.random.default_rng(1)).obs
+    teacher_q = torch.tensor(np.random.default_rng(2).normal(size=(5, 3)), dtype=torch.float32)
+    torch.manual_seed(0)
+    learner, probe = DoubleDQN(OBS, 3, config), DoubleDQN(OBS, 3, config)
+    probe.load_state_dict(learner.state_dict())
+    # The TD loss plus 3 x the mean, over rows and actions, of (Q - q)^2.
+    (probe.loss(batch) + 3.0 * ((probe.online(teacher_obs) - teacher_q) ** 2).mean()).backward()
+    learner.update(batch, teacher=(teacher_obs, teacher_q))
+    assert torch.allclose(_flat_grad(learner), _flat_grad(probe), atol=1e-6)
+    assert not torch.allclose(_flat_grad(learner), _flat_grad(_plain_step(config, learner, batch)), atol=1e-4)
+
+
+def _plain_step(config: TrainConfig, like: DoubleDQN, batch: Batch) -> DoubleDQN:
+    """A learner with ``like``'s starting weights, after one update without a teacher."""
+    torch.manual_seed(0)
+    plain = DoubleDQN(OBS, 3, config)
+    plain.update(batch)
+    return plain
+
+
+def test_distill_samples_the_buffer_alone_and_holds_every_other_finished_kitchens_teacher():
+    from agent.continual import ContinualRecord
+    from agent.memories import Teacher
+
+    record = ContinualRecord(_distilling(), "unused")
+    taught = {k: Teacher(np.full((k + 2, OBS), k, np.float32), np.full((k + 2, 3), -k, np.float32)) for k in (0, 1)}
+    record.memories = {k: Memory.from_buffer(_buffer(5.0 + k), 40, taught[k]) for k in (0, 1)}
+    current = _buffer(1.0)
+    batch, references = record.batches(current, 1, np.random.default_rng(0))
+    assert references is None
+    assert torch.equal(batch.obs, current.sample(16, np.random.default_rng(0)).obs)
+    obs, q = record.teacher(1)  # kitchen 1 trains again: only kitchen 0's teacher holds
+    assert obs.shape == (2, OBS) and torch.all(obs == 0) and torch.all(q == 0)
+    record.memories[2] = Memory.from_buffer(_buffer(7.0), 40)  # a memory without a teacher adds none
+    obs, q = record.teacher(3)
+    assert obs[:, 0].tolist() == [0.0, 0.0, 1.0, 1.0, 1.0] and q[:, 0].tolist() == [0, 0, -1, -1, -1]
+    for strategy in ("replay", "finetune", "ewc"):
+        other = ContinualRecord(dataclasses.replace(record.config, strategy=strategy, distill_weight=10.0), "unused")
+        other.memories = record.memories
+        assert other.teacher(3) is None
