@@ -34,13 +34,14 @@ MAX_EPISODES = 1_000_000
 
 ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0, "dueling": False, "strategy": "finetune",
                                "repeat": 1, "memory_size": 1000, "probe_interval": 100,
-                               "ewc_lambda": 100.0, "fisher_batches": 10, "distill_weight": 10.0}
+                               "ewc_lambda": 100.0, "fisher_batches": 10, "distill_weight": 10.0,
+                               "distill_margin": 0.2}
 """Fields added after `TrainConfig.digest`'s scheme, each with the value a ``config.json`` written before
 it is read with. `digest` leaves a field out at that value, so the runs written before the field keep
 their digest and their checkpoints still load; any other value is hashed."""
 
 SEQUENTIAL_ONLY = ("strategy", "repeat", "memory_size", "probe_interval", "ewc_lambda", "fisher_batches",
-                   "distill_weight")
+                   "distill_weight", "distill_margin")
 """The sequential protocol's fields, which another protocol refuses at any value but their default."""
 
 
@@ -78,6 +79,10 @@ class TrainConfig:
 
     distill_weight: float = 10.0
     """Sequential protocol, ``distill``: the weight of the distillation loss beside the TD loss (1 and 10 tried)."""
+
+    distill_margin: float = 0.2
+    """Sequential protocol, ``distill``: how far above the rest each teacher's greedy action is held
+    (`agent.learner.held_targets`; 0 and 0.2 tried)."""
 
     probe_interval: int = 100
     """Sequential protocol: every this many updates of a phase after the first, measure whether the
@@ -250,7 +255,8 @@ class TrainConfig:
                 raise ValueError(f"{name}: must be positive, got {getattr(self, name)}")
         if self.episodes > MAX_EPISODES:
             raise ValueError(f"episodes: must be at most {MAX_EPISODES:,}, got {self.episodes:,}")
-        for name in ("plateau", "plateau_lr_drops", "restarts", "step_cost", "count_bonus", "ewc_lambda"):
+        for name in ("plateau", "plateau_lr_drops", "restarts", "step_cost", "count_bonus", "ewc_lambda",
+                     "distill_margin"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must not be negative, got {getattr(self, name)}")
         if not 0 <= self.restart_unsolved < 1:
@@ -290,9 +296,11 @@ class TrainConfig:
                 if getattr(self, name) != ADDED_LATER[name]:
                     raise ValueError(f"{name}: only the ewc strategy has one (got {getattr(self, name)!r} with "
                                      f"strategy {self.strategy!r})")
-        if self.strategy != "distill" and self.distill_weight != ADDED_LATER["distill_weight"]:
-            raise ValueError(f"distill_weight: only the distill strategy has one (got {self.distill_weight!r} with "
-                             f"strategy {self.strategy!r})")
+        if self.strategy != "distill":
+            for name in ("distill_weight", "distill_margin"):
+                if getattr(self, name) != ADDED_LATER[name]:
+                    raise ValueError(f"{name}: only the distill strategy has one (got {getattr(self, name)!r} with "
+                                     f"strategy {self.strategy!r})")
         if len(self.kitchens) < 2:
             raise ValueError("kitchens: the sequential protocol needs at least two kitchens, got "
                              f"{list(self.kitchens)}")

@@ -8,7 +8,8 @@ fewer and smaller matrix products; the optimiser step and the target update are 
 reference batches (the sequential protocol's ``agem`` and ``gem`` strategies), the autograd gradient
 is projected against theirs before the step (`agent.agem.project`, `agent.gem.project`); given anchors
 (``ewc``), `agent.ewc.penalty` joins the loss; given a teacher (``distill``), the mean squared
-error between the network's Q-values and the teacher's joins it, weighted by ``distill_weight``.
+error between the network's Q-values and the teacher's (its greedy actions lifted clear of the rest,
+`held_targets`) joins it, weighted by ``distill_weight``.
 """
 
 from __future__ import annotations
@@ -25,6 +26,25 @@ from agent.targets import double_dqn_target, td_loss
 
 FUSED_ADAM = torch.__version__ >= (2, 4)
 """Whether torch has Adam's fused CPU kernel (torch 2.4 added it; the project allows 2.2)."""
+
+
+def held_targets(q: torch.Tensor, margin: float) -> torch.Tensor:
+    """Return a teacher's Q-values with each row's greedy action lifted to at least ``margin`` above the rest.
+
+    A greedy action only a hair above the runner-up would be lost to the smallest error in fitting
+    it, and one flipped action changes the whole rollout after it.
+
+    Args:
+        q: ``[M, A]`` the teacher's Q-values.
+        margin: How far the greedy action's target stands above the best other action's.
+
+    Returns:
+        ``[M, A]``: ``q``, but where a row's greedy action (ties to the lowest index, as in acting) is
+        less than ``margin`` above the runner-up, its value is raised to the runner-up's plus ``margin``.
+    """
+    greedy = q.argmax(dim=1, keepdim=True)
+    runner_up = q.scatter(1, greedy, float("-inf")).max(dim=1, keepdim=True).values
+    return q.scatter(1, greedy, torch.maximum(q.gather(1, greedy), runner_up + margin))
 
 
 def argmax_q(arrays: list[np.ndarray], obs: np.ndarray) -> int:
@@ -198,7 +218,8 @@ class DoubleDQN:
                 that is differentiated; the loss returned is the TD loss alone. Not with ``fast_update``.
             teacher: ``distill``: ``(obs [M, D], q [M, A])``, earlier kitchens' observations and the Q-values
                 their phases ended with; ``distill_weight`` times the mean squared error of the network's
-                Q-values against them joins the loss differentiated. Not with ``fast_update``.
+                Q-values against `held_targets` of them (``distill_margin``) joins the loss differentiated.
+                Not with ``fast_update``.
 
         Returns:
             The loss (a 0-d tensor without gradient).
@@ -215,7 +236,8 @@ class DoubleDQN:
             if anchors:
                 total = total + penalty(self._online_params, anchors, self.config.ewc_lambda)
             if teacher is not None:
-                total = total + self.config.distill_weight * torch.mean((self.online(teacher[0]) - teacher[1]) ** 2)
+                total = total + self.config.distill_weight * torch.mean(
+                    (self.online(teacher[0]) - held_targets(teacher[1], self.config.distill_margin)) ** 2)
             total.backward()
             if references:
                 self._project_gradient(references)

@@ -124,6 +124,8 @@ def test_strategies_train_differently_once_an_earlier_kitchen_has_a_memory(tmp_p
     ({"strategy": "distill", "fast_update": True}, "fast_update: the distill strategy works on autograd's"),
     ({"strategy": "replay", "distill_weight": 1.0}, "distill_weight: only the distill strategy has one"),
     ({"strategy": "distill", "distill_weight": 0.0}, "distill_weight: must be positive"),
+    ({"strategy": "ewc", "distill_margin": 0.0}, "distill_margin: only the distill strategy has one"),
+    ({"strategy": "distill", "distill_margin": -0.1}, "distill_margin: must not be negative"),
     ({"protocol": "multitask", "memory_size": 1000, "distill_weight": 1.0}, "distill_weight: only the sequential"),
     ({"strategy": "ewc", "ewc_lambda": -1.0}, "ewc_lambda: must not be negative"),
     ({"repeat": 0}, "repeat: must be positive"),

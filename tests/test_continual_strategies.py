@@ -8,7 +8,7 @@ import torch
 
 from agent.agem import project
 from agent.config import TrainConfig
-from agent.learner import DoubleDQN
+from agent.learner import DoubleDQN, held_targets
 from agent.memories import Memory
 from agent.replay_buffer import Batch, ReplayBuffer
 from agent.replay_mixing import memory_batch, mixed_batch, split_evenly
@@ -240,6 +240,15 @@ def test_gem_with_one_earlier_kitchen_is_agem():
     assert torch.allclose(gem.project(g, ref.unsqueeze(0)), project(g, ref), atol=1e-6)
 
 
+def test_held_targets_lift_a_greedy_action_too_close_to_the_runner_up_and_leave_the_rest():
+    q = torch.tensor([[-1.0, -0.95, -2.0],  # greedy 1, 0.05 above: lifted to -1.0 + 0.2
+                      [0.0, -1.0, -3.0],    # greedy 0, a full 1.0 clear: unchanged
+                      [0.5, 0.5, 0.1]])     # a tie: the lowest index is greedy, as in acting
+    assert torch.allclose(held_targets(q, 0.2), torch.tensor([[-1.0, -0.8, -2.0], [0.0, -1.0, -3.0],
+                                                              [0.7, 0.5, 0.1]]))
+    assert torch.equal(held_targets(q, 0.0), q)
+
+
 def _distilling(**changes) -> TrainConfig:
     return TrainConfig(kitchens=("grab-apple", "coffee-on"), protocol="sequential", obs_mode="goal",
                        strategy="distill", hidden=(16,), lr=1e-2, batch_size=16, learning_starts=16, **changes)
@@ -253,8 +262,9 @@ def test_a_distill_update_differentiates_the_td_loss_plus_the_weighted_squared_e
     torch.manual_seed(0)
     learner, probe = DoubleDQN(OBS, 3, config), DoubleDQN(OBS, 3, config)
     probe.load_state_dict(learner.state_dict())
-    # The TD loss plus 3 x the mean, over rows and actions, of (Q - q)^2.
-    (probe.loss(batch) + 3.0 * ((probe.online(teacher_obs) - teacher_q) ** 2).mean()).backward()
+    # The TD loss plus 3 x the mean, over rows and actions, of (Q - held q)^2.
+    held = held_targets(teacher_q, 0.2)
+    (probe.loss(batch) + 3.0 * ((probe.online(teacher_obs) - held) ** 2).mean()).backward()
     learner.update(batch, teacher=(teacher_obs, teacher_q))
     assert torch.allclose(_flat_grad(learner), _flat_grad(probe), atol=1e-6)
     assert not torch.allclose(_flat_grad(learner), _flat_grad(_plain_step(config, learner, batch)), atol=1e-4)
