@@ -17,6 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from agent import require_train_extra
+from agent.adaptation import adaptation_config, check_out
 from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, STRATEGIES, TUNED, TrainConfig, cli_values
 from agent.kitchens import parse_kitchens
 from agent.rundir import CONTINUAL, kitchen_names, read_config, row_is_optimal
@@ -54,6 +55,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--distill-weight", type=float, default=None,
                    help=f"sequential, --strategy distill: the distillation loss's weight "
                         f"(default {defaults.distill_weight:g})")
+    p.add_argument("--from", dest="adapt_from", metavar="RUN", default=None,
+                   help="sequential: continue a finished sequential run's network and memories on --kitchens, new "
+                        "ones, beside a from-scratch run of each (its other settings are RUN's unless given)")
     p.add_argument("--episodes", type=int, default=None,
                    help=f"most episodes per kitchen and attempt, N (default {defaults.episodes}); a restart "
                         "starts a fresh attempt with the whole budget")
@@ -135,13 +139,35 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     return TrainConfig(**values)
 
 
+def adaptation_config_from_args(args: argparse.Namespace) -> TrainConfig:
+    """Build an adaptation run's config (``--from RUN``): RUN's settings, the new kitchens and the flags given.
+
+    Args:
+        args: Parsed ``train`` arguments, with ``--from``.
+
+    Returns:
+        The config (`agent.adaptation.adaptation_config`).
+
+    Raises:
+        ValueError: For a flag an adaptation run cannot take, or a bad value.
+        CheckpointError: If RUN cannot be continued.
+    """
+    if args.protocol not in (None, "sequential"):
+        raise ValueError(f"--from: continues a sequential run; drop --protocol {args.protocol}")
+    if args.paper:
+        raise ValueError("--paper: an adaptation run takes its settings from RUN's config.json; drop it")
+    if args.kitchens is None:
+        raise ValueError("--kitchens: --from needs the new kitchens to train")
+    overrides = {name: getattr(args, name) for name in CONFIG_FLAGS if getattr(args, name) is not None}
+    return adaptation_config(args.adapt_from, parse_kitchens(args.kitchens), overrides)
+
+
 def train_command(args: argparse.Namespace) -> int:
     """Train a new run, or resume one."""
     started = time.perf_counter()
     if args.resume is not None:
-        names = ("kitchens", "protocol", *CONFIG_FLAGS, "out")
-        given = [f"--{n.replace('_', '-')}" for n in names
-                 if getattr(args, n) is not None] + (["--paper"] if args.paper else [])
+        names = ("kitchens", "protocol", "adapt_from", *CONFIG_FLAGS, "out")
+        given = [_flag(n) for n in names if getattr(args, n) is not None] + (["--paper"] if args.paper else [])
         if given:
             raise ValueError(f"--resume takes the run's settings from its config.json; drop {', '.join(given)}")
         run_dir = Path(args.resume)
@@ -153,11 +179,14 @@ def train_command(args: argparse.Namespace) -> int:
     else:
         # Every argument and the output are checked before torch loads or any kitchen is planned.
         try:
-            config = config_from_args(args)
+            config = config_from_args(args) if args.adapt_from is None else adaptation_config_from_args(args)
         except ValueError as exc:
             raise UsageError(_as_flag(str(exc))) from None
         run_dir = Path(args.out) if args.out else Path("runs") / f"{config.protocol}-seed{config.seed}-" \
             f"{time.strftime('%Y%m%d-%H%M%S')}"
+        if config.adapt_from:
+            # Before the probe of check_writable, which would write into RUN.
+            check_out(config, run_dir)
         check_writable(run_dir, overwrite=True, directory=True)
         require_train_extra("kitchen-sim train")
         # Imported here to defer torch.
@@ -170,12 +199,16 @@ def train_command(args: argparse.Namespace) -> int:
                                                                 "restarts")}} for k in doc["kitchens"]]
     result = {"run_dir": os.fspath(run_dir), "wall_clock_s": round(elapsed, 2), "kitchens": rows}
     lines = [f"run: {run_dir}  ({elapsed:.1f} s)"]
-    for row in rows:
-        lines.append(_row_text(row) + f"  episodes={row['episodes']} stopped_by={row['stopped_by']} "
-                                      f"restarts={row['restarts']}")
     config = read_config(run_dir)
+    # An adaptation run's first kitchens were trained by the run it continues, not by this one.
+    inherited = kitchen_names(config)[: config.inherited]
+    for row in rows:
+        lines.append(_row_text(row) + ("  learned in --from RUN" if row["name"] in inherited else
+                                       f"  episodes={row['episodes']} stopped_by={row['stopped_by']} "
+                                       f"restarts={row['restarts']}"))
     scenes = dict(zip(kitchen_names(config), config.kitchens, strict=True))
-    lines += [hint for row in rows if (hint := _what_to_try(row, scenes[row["name"]], run_dir))]
+    lines += [hint for row in rows
+              if row["name"] not in inherited and (hint := _what_to_try(row, scenes[row["name"]], run_dir))]
     if config.protocol == "sequential":
         result["continual"] = json.loads((run_dir / CONTINUAL).read_text())
         lines += _continual_text(result["continual"])
@@ -192,15 +225,37 @@ def _continual_text(doc: dict) -> list[str]:
         lines += [f"sequential ({doc['strategy']}): {score} after each phase (rows) on each kitchen (columns)",
                   " " * 16 + " ".join(f"{n[:12]:>12}" for n in names),
                   f"{'untrained':<16}" + " ".join(f"{v:>12.2f}" for v in doc[score]["baseline"])]
+        if "before" in doc[score]:
+            lines.append(f"{'before':<16}" + " ".join(f"{v:>12.2f}" for v in doc[score]["before"]))
         for phase, row in zip(doc["phases"], doc[score]["R"], strict=True):
             lines.append(f"{phase[:16]:<16}" + " ".join(f"{v:>12.2f}" for v in row))
+    # An adaptation run's phases train only the kitchens after those of the run it continues.
+    inherited = doc.get("inherited", [])
     if not doc["complete"]:
-        phases = len(names) * doc["repeat"]
+        phases = (len(names) - len(inherited)) * doc["repeat"]
         return [*lines, f"P, F, BWT and FWT once every phase has ended ({len(doc['phases'])} of {phases} so far)"]
     for score in scores:
         metrics = "  ".join(f"{m}={'n/a' if doc[score][m] is None else format(doc[score][m], '.3f')}"
                             for m in ("P", "F", "BWT", "FWT"))
-        lines.append(f"{score}: {metrics}")
+        lines.append(f"{score}{' (new kitchens)' if inherited else ''}: {metrics}")
+    return lines + _adaptation_text(doc)
+
+
+def _adaptation_text(doc: dict) -> list[str]:
+    """An adaptation run's report from ``continual.json``: forward transfer, and what the old kitchens lost."""
+    lines = []
+    if "forward_transfer" in doc:
+        transfer = doc["forward_transfer"]
+        lines.append(f"forward transfer: episodes to optimal, adapted against from scratch (never: charged the "
+                     f"{transfer['budget']}-episode budget)")
+        for row in transfer["kitchens"]:
+            adapted, scratch = ("never" if e is None else str(e) for e in (row["adapted"], row["from_scratch"]))
+            lines.append(f"  {row['kitchen'][:14]:<14} adapted {adapted:>6}  from scratch {scratch:>6}  "
+                         f"FT={row['FT']:.3f}  ({row['run']})")
+        lines.append(f"  mean FT={transfer['mean']:.3f}")
+    for score, lost in doc.get("lost", {}).items():
+        drops = "  ".join(f"{name}={value:.2f}" for name, value in lost["kitchens"].items())
+        lines.append(f"lost on the old kitchens ({score}, before minus end): {drops}  mean={lost['mean']:.2f}")
     return lines
 
 
@@ -295,6 +350,11 @@ def sweep_command(args: argparse.Namespace) -> int:
         return 1
     emit(args, {"out": os.fspath(Path(args.out).resolve()), **summary}, markdown(summary))
     return 0
+
+
+def _flag(name: str) -> str:
+    """The ``train`` flag that sets an argument (``adapt_from``: ``--from``)."""
+    return "--from" if name == "adapt_from" else f"--{name.replace('_', '-')}"
 
 
 def _as_flag(message: str) -> str:

@@ -11,6 +11,7 @@ import hashlib
 import json
 import math
 import numbers
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,14 +36,17 @@ MAX_EPISODES = 1_000_000
 ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0, "dueling": False, "strategy": "finetune",
                                "repeat": 1, "memory_size": 1000, "probe_interval": 100,
                                "ewc_lambda": 100.0, "fisher_batches": 10, "distill_weight": 10.0,
-                               "distill_margin": 0.2}
+                               "distill_margin": 0.2,
+                               "adapt_from": "", "inherited": 0}
 """Fields added after `TrainConfig.digest`'s scheme, each with the value a ``config.json`` written before
 it is read with. `digest` leaves a field out at that value, so the runs written before the field keep
 their digest and their checkpoints still load; any other value is hashed."""
 
 SEQUENTIAL_ONLY = ("strategy", "repeat", "memory_size", "probe_interval", "ewc_lambda", "fisher_batches",
-                   "distill_weight", "distill_margin")
+                   "distill_weight", "distill_margin", "adapt_from", "inherited")
 """The sequential protocol's fields, which another protocol refuses at any value but their default."""
+STRATEGY_FIELDS = {"ewc": ("ewc_lambda", "fisher_batches"), "distill": ("distill_weight", "distill_margin")}
+"""The fields only one strategy has, which another strategy refuses at any value but their default."""
 
 
 @dataclass(frozen=True)
@@ -61,8 +65,9 @@ class TrainConfig:
     """Sequential protocol: how later phases guard the earlier kitchens (`STRATEGIES`): ``finetune``
     (nothing), ``replay`` (half of every batch from the earlier kitchens' memories) or ``agem``
     (A-GEM's projection of each gradient against one on those memories), ``gem`` (GEM's projection
-    against one gradient per earlier kitchen) or ``ewc`` (elastic weight consolidation towards each
-    earlier kitchen's weights)."""
+    against one gradient per earlier kitchen), ``ewc`` (elastic weight consolidation towards each
+    earlier kitchen's weights) or ``distill`` (holding the Q-values along each earlier kitchen's test
+    rollout to those its phase ended with)."""
 
     repeat: int = 1
     """Sequential protocol: how many times the sequence of kitchens is learned, one phase per kitchen each time."""
@@ -83,6 +88,15 @@ class TrainConfig:
     distill_margin: float = 0.2
     """Sequential protocol, ``distill``: how far above the rest each teacher's greedy action is held
     (`agent.learner.held_targets`; 0 and 0.2 tried)."""
+
+    adapt_from: str = ""
+    """Sequential protocol, online adaptation (``docs/continual.md``): the finished sequential run whose
+    final network, optimiser, anchors and memories the first phase starts from (an absolute path); ""
+    for a run that starts from an untrained network."""
+
+    inherited: int = 0
+    """Online adaptation: how many of `kitchens`, the first ones, are ``adapt_from``'s (its kitchens, in
+    its order). The phases train only the kitchens after them; 0 without ``adapt_from``."""
 
     probe_interval: int = 100
     """Sequential protocol: every this many updates of a phase after the first, measure whether the
@@ -291,19 +305,15 @@ class TrainConfig:
                 if getattr(self, name) != ADDED_LATER[name]:
                     raise ValueError(f"{name}: only the sequential protocol has one (got {getattr(self, name)!r})")
             return
-        if self.strategy != "ewc":
-            for name in ("ewc_lambda", "fisher_batches"):
+        for strategy, names in STRATEGY_FIELDS.items():
+            for name in names if self.strategy != strategy else ():
                 if getattr(self, name) != ADDED_LATER[name]:
-                    raise ValueError(f"{name}: only the ewc strategy has one (got {getattr(self, name)!r} with "
-                                     f"strategy {self.strategy!r})")
-        if self.strategy != "distill":
-            for name in ("distill_weight", "distill_margin"):
-                if getattr(self, name) != ADDED_LATER[name]:
-                    raise ValueError(f"{name}: only the distill strategy has one (got {getattr(self, name)!r} with "
+                    raise ValueError(f"{name}: only the {strategy} strategy has one (got {getattr(self, name)!r} with "
                                      f"strategy {self.strategy!r})")
         if len(self.kitchens) < 2:
             raise ValueError("kitchens: the sequential protocol needs at least two kitchens, got "
                              f"{list(self.kitchens)}")
+        self._check_adaptation()
         if self.obs_mode not in GOAL_CONDITIONED:
             raise ValueError("obs_mode: the sequential protocol needs obs_mode='goal' or 'egocentric' (one network "
                              "for every kitchen must observe the task)")
@@ -316,6 +326,20 @@ class TrainConfig:
         if self.strategy in ("agem", "gem", "ewc", "distill") and self.fast_update:
             raise ValueError(f"fast_update: the {self.strategy} strategy works on autograd's gradients; turn "
                              "fast_update off")
+
+    def _check_adaptation(self) -> None:
+        """Refuse an ``adapt_from`` without the kitchens it hands on, or with no new kitchen after them."""
+        if not self.adapt_from:
+            if self.inherited:
+                raise ValueError(f"inherited: only an adaptation run (adapt_from) inherits kitchens, got "
+                                 f"{self.inherited}")
+            return
+        if not os.path.isabs(self.adapt_from):
+            # A relative path would make the run depend on the directory it is started from.
+            raise ValueError(f"adapt_from: must be an absolute path, got {self.adapt_from!r}")
+        if not 1 <= self.inherited < len(self.kitchens):
+            raise ValueError(f"inherited: must lie in [1, {len(self.kitchens) - 1}] (adapt_from's kitchens, then at "
+                             f"least one new one), got {self.inherited}")
 
     def to_json(self) -> dict[str, Any]:
         """Return the config as a JSON-serialisable dict (tuples become lists)."""

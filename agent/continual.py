@@ -7,10 +7,13 @@ the phase's kitchen's memory (`agent.memories`, written to ``memories/<kitchen>.
 greedy policy on every kitchen of the sequence, seen or not, and rewrites ``continual.json``: the
 kitchens, the strategy, the performance matrices R[i][j] (after phase i, on kitchen j) of success
 (completed with 0 fails) and of the optimal-action ratio (optimal ÷ actions on success, else 0), and
-their P, F, BWT and FWT (`agent.continual_metrics`) once every kitchen has had its phase.
+their P, F, BWT and FWT (`agent.continual_metrics`) once every kitchen has had its phase. An online
+adaptation run's record also holds the kitchens it inherits (their memories from the first phase
+on), the ``before`` row of the network it starts from, and what those kitchens lost by the end.
 
 It also measures the paper's claim that an update "does not increase the loss on previous
-environment": in every phase after the first, every ``probe_interval``-th update is checked on a
+environment": in every phase after the first (an adaptation run's first too), every
+``probe_interval``-th update is checked on a
 fixed probe batch from the earlier kitchens' memories, drawn by its own generator so that measuring
 never changes training. The update counts as raising the loss when the probe's TD loss, against
 targets fixed before the update, is higher after it.
@@ -29,7 +32,7 @@ import numpy as np
 import torch
 
 from agent.config import TrainConfig
-from agent.continual_metrics import transfer_metrics
+from agent.continual_metrics import lost, transfer_metrics
 from agent.evaluate import greedy_rollout, zero_shot_row
 from agent.ewc import Anchor
 from agent.learner import DoubleDQN
@@ -63,8 +66,13 @@ class ContinualRecord:
         run_dir: The run directory.
 
     Attributes:
-        trained: The kitchen index each phase trains (the sequence, ``repeat`` times).
+        trained: The kitchen index each phase trains (the sequence, ``repeat`` times; an adaptation
+            run's kitchens after its ``inherited`` ones).
         baseline: The untrained network's `zero_shot_row` per kitchen, once `start` has run.
+        before: An adaptation run's `zero_shot_row` per kitchen of the network it starts from, once
+            `agent.adaptation_start.adopt` has run; None otherwise.
+        to_optimal: Per finished phase, its episodes when its final streak of optimal evaluations
+            began (None: its last evaluation was not optimal).
         rows: One list of `zero_shot_row` per finished phase, one per kitchen.
         memories: The finished kitchens' memories, by kitchen index.
         anchors: ``ewc``: the finished kitchens' anchors, by kitchen index.
@@ -76,8 +84,10 @@ class ContinualRecord:
         self.config = config
         self.run_dir = Path(run_dir)
         self.names = kitchen_names(config)
-        self.trained = [i for _ in range(config.repeat) for i in range(len(self.names))]
+        self.trained = [i for _ in range(config.repeat) for i in range(config.inherited, len(self.names))]
         self.baseline: list[dict[str, Any]] | None = None
+        self.before: list[dict[str, Any]] | None = None
+        self.to_optimal: list[int | None] = []
         self.rows: list[list[dict[str, Any]]] = []
         self.memories: dict[int, Memory] = {}
         self.anchors: dict[int, Anchor] = {}
@@ -157,7 +167,7 @@ class ContinualRecord:
             self.raised.append([0, 0])
 
     def _probe_batch(self, phase: int) -> Batch | None:
-        """The phase's fixed probe batch from the other kitchens' memories (None in the first phase)."""
+        """The phase's fixed probe batch from the other kitchens' memories (None while no other kitchen has one)."""
         if self._probe is None or self._probe[0] != phase:
             earlier = self.earlier(self.trained[phase])
             rng = np.random.default_rng([self.config.seed, zlib.crc32(b"probe"), phase])
@@ -225,21 +235,34 @@ class ContinualRecord:
                                "repeat": self.config.repeat,
                                "phases": [self.names[k] for k in self.trained[: len(self.rows)]],
                                "complete": len(self.rows) == len(self.trained)}
+        old = self.config.inherited  # an adaptation run's kitchens from the run it continues
+        if self.config.adapt_from:
+            doc.update({"from": self.config.adapt_from, "inherited": self.names[:old]})
         for name in SCORES:
             matrix = [[float(r[name]) for r in row] for row in self.rows]
             baseline = [float(r[name]) for r in self.baseline]
-            metrics = transfer_metrics(matrix, self.trained, baseline) if doc["complete"] else {}
+            # An adaptation run's metrics are those of its own phases, on the kitchens they trained.
+            metrics = transfer_metrics([row[old:] for row in matrix], [k - old for k in self.trained],
+                                       baseline[old:]) if doc["complete"] else {}
             doc[name] = {"R": matrix, "baseline": baseline, **metrics}
+            if self.before is not None:
+                doc[name]["before"] = [float(r[name]) for r in self.before]
+        if self.before is not None and doc["complete"]:
+            doc["lost"] = {name: lost(self.names[:old], doc[name]["before"][:old], doc[name]["R"][-1][:old])
+                           for name in SCORES}
+        doc["episodes_to_optimal"] = self.to_optimal
         probed, raised = (sum(counts[i] for counts in self.raised) for i in (0, 1))
         doc["loss_raised"] = {"probe_interval": self.config.probe_interval, "probed": probed, "raised": raised,
                               "fraction": raised / probed if probed else None,
                               "phases": [{"probed": n, "raised": r} for n, r in self.raised]}
-        doc["evaluations"] = {"baseline": self.baseline, "phases": self.rows}
+        doc["evaluations"] = {"baseline": self.baseline, **({} if self.before is None else {"before": self.before}),
+                              "phases": self.rows}
         return doc
 
     def state_dict(self) -> dict[str, Any]:
         """Return the baseline, the rows and the probe's counts, as JSON (the memories are in their files)."""
-        return {"baseline": self.baseline, "rows": self.rows, "updates": self.updates, "raised": self.raised}
+        return {"baseline": self.baseline, "before": self.before, "rows": self.rows, "to_optimal": self.to_optimal,
+                "updates": self.updates, "raised": self.raised}
 
     def anchor_state(self) -> dict[str, Any]:
         """Return the anchors as nested tensors for the resumable state, keyed by kitchen index."""
@@ -257,10 +280,13 @@ class ContinualRecord:
         """
         self.baseline, self.rows = state["baseline"], state["rows"]
         self.updates, self.raised = state["updates"], state["raised"]
+        # A state saved before these were kept: no adaptation run, and no record of earlier phases' streaks.
+        self.before = state.get("before")
+        self.to_optimal = state.get("to_optimal", [None] * len(self.rows))
         self.anchors = {int(k): Anchor(list(a["params"]), list(a["fisher"])) for k, a in anchors.items()}
 
     def load_memories(self, phases_done: int, n_actions: int) -> None:
-        """Read the memories of the kitchens of the phases done from their files.
+        """Read the memories of the inherited kitchens and of the kitchens of the phases done from their files.
 
         Args:
             phases_done: Phases finished, whose kitchens have memory files.
@@ -271,7 +297,7 @@ class ContinualRecord:
                 holds values this run could not have stored; the message names the file.
         """
         self.memories = {}
-        for k in sorted(set(self.trained[:phases_done])):
+        for k in sorted({*range(self.config.inherited), *self.trained[:phases_done]}):
             path = memory_path(self.run_dir, self.names[k])
             memory = load_memory(path, self.config.obs_mode, n_actions=n_actions, n_step=self.config.n_step)
             if self.config.strategy == "distill" and memory.teacher is None:

@@ -15,11 +15,15 @@ score of the randomly initialised network on kitchen j before any training.
   kitchen just before the phase, against the untrained network's.
 
 A one-phase sequence has no later phase to forget in or transfer to: its F, BWT and FWT are None.
+
+An online adaptation run, which continues a finished run on new kitchens, also reports what the old
+kitchens lost (`lost`): each one's score before its first phase minus its score at the end.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 
 def transfer_metrics(matrix: Sequence[Sequence[float]], trained: Sequence[int],
@@ -52,3 +56,23 @@ def transfer_metrics(matrix: Sequence[Sequence[float]], trained: Sequence[int],
             "F": sum(drops) / phases,  # the last phase's drop is 0
             "BWT": -sum(drops[:-1]) / (phases - 1),
             "FWT": sum(matrix[i - 1][trained[i]] - baseline[trained[i]] for i in range(1, phases)) / (phases - 1)}
+
+
+def lost(names: Sequence[str], before: Sequence[float], after: Sequence[float]) -> dict[str, Any]:
+    """Return what each kitchen lost between two rows of scores, and the mean loss.
+
+    Args:
+        names: The kitchens.
+        before: Their scores before (an adaptation run's ``before`` row).
+        after: Their scores after (its last row of R).
+
+    Returns:
+        ``{"kitchens": {name: before - after}, "mean": ...}``; positive is forgetting.
+
+    Raises:
+        ValueError: If the three do not have one entry per kitchen, or there is none.
+    """
+    if not names or not len(names) == len(before) == len(after):
+        raise ValueError(f"{len(names)} kitchens need as many scores before ({len(before)}) and after ({len(after)})")
+    drops = {name: b - a for name, b, a in zip(names, before, after, strict=True)}
+    return {"kitchens": drops, "mean": sum(drops.values()) / len(drops)}

@@ -1,8 +1,9 @@
 """The sequential protocol's figures, drawn from ``continual.json`` into ``plots/``.
 
-``continual_matrix.png``: the performance matrices R as heat-maps (rows: the untrained network, then
-each phase; columns: kitchens), success beside the optimal-action ratio. ``continual_curves.png``:
-one curve per kitchen of each score across the sequence, its own phases marked.
+``continual_matrix.png``: the performance matrices R as heat-maps (rows: the untrained network, an
+adaptation run's starting network, then each phase; columns: kitchens), success beside the
+optimal-action ratio. ``continual_curves.png``: one curve per kitchen of each score across the
+sequence, its own phases marked.
 """
 
 from __future__ import annotations
@@ -21,8 +22,15 @@ SCORE_TITLES = {"success": "success (0 fails)", "optimal_ratio": "optimal-action
 
 
 def phase_labels(doc: dict[str, Any]) -> list[str]:
-    """Return the matrices' row labels: ``untrained``, then ``<phase number> <kitchen>`` from 1."""
-    return ["untrained"] + [f"{i} {name}" for i, name in enumerate(doc["phases"], 1)]
+    """Return the matrices' row labels: ``untrained``, ``before`` (adaptation), then ``<phase number> <kitchen>``."""
+    first = ["untrained", "before"] if "before" in doc["success"] else ["untrained"]
+    return first + [f"{i} {name}" for i, name in enumerate(doc["phases"], 1)]
+
+
+def score_rows(doc: dict[str, Any], score: str) -> list[list[float]]:
+    """Return the rows `phase_labels` names, of one score."""
+    block = doc[score]
+    return [block["baseline"], *([block["before"]] if "before" in block else []), *block["R"]]
 
 
 def write_continual_plots(run_dir: str | os.PathLike[str]) -> list[Path]:
@@ -47,7 +55,7 @@ def write_continual_plots(run_dir: str | os.PathLike[str]) -> list[Path]:
     written = []
     fig, axes = plt.subplots(1, 2, figsize=(2 * (1.2 * len(names) + 3), 0.45 * len(labels) + 2), squeeze=False)
     for ax, (score, title) in zip(axes[0], SCORE_TITLES.items(), strict=True):
-        rows = [doc[score]["baseline"], *doc[score]["R"]]
+        rows = score_rows(doc, score)
         ax.imshow(rows, vmin=0.0, vmax=1.0, cmap="viridis", aspect="auto")
         for i, row in enumerate(rows):
             for j, value in enumerate(row):
@@ -62,10 +70,10 @@ def write_continual_plots(run_dir: str | os.PathLike[str]) -> list[Path]:
     plt.close(fig)
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), squeeze=False)
     for ax, (score, title) in zip(axes[0], SCORE_TITLES.items(), strict=True):
-        rows = [doc[score]["baseline"], *doc[score]["R"]]
+        rows = score_rows(doc, score)
         for j, name in enumerate(names):
             line, = ax.plot(range(len(rows)), [row[j] for row in rows], marker=".", lw=1.2, label=name)
-            own = [i for i, phase in enumerate(doc["phases"], 1) if phase == name]
+            own = [i for i, phase in enumerate(doc["phases"], len(rows) - len(doc["phases"])) if phase == name]
             ax.plot(own, [rows[i][j] for i in own], "o", mfc="none", ms=9, color=line.get_color())
         ax.set_xticks(range(len(labels)), labels, fontsize=6, rotation=30)
         ax.set_ylim(-0.05, 1.05)

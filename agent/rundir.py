@@ -11,6 +11,8 @@ runs/<run>/
                                sequential protocol: the network as the last phase ended
   continual.json               sequential protocol: performance matrices and forgetting (docs/continual.md)
   memories/<k>.npz             sequential protocol: kitchen k's kept transitions (`agent.memories`)
+  checkpoints/start.pt         online adaptation: the network, optimiser and anchors it started from
+  from-scratch/<k>/            online adaptation: a per-kitchen run of new kitchen k, for forward transfer
   plots/                       the paper's Figures 2-5 (sequential: and continual_matrix.png, continual_curves.png)
 ```
 """
@@ -30,6 +32,10 @@ CONFIG = "config.json"
 METRICS = "metrics.csv"
 EVAL = "eval.json"
 STATE = "checkpoints/state.pt"
+STATE_KIND = "train-state"
+"""The ``kind`` of the resumable state's checkpoint."""
+START = "checkpoints/start.pt"
+FROM_SCRATCH = "from-scratch"
 CONTINUAL = "continual.json"
 PLOTS = "plots"
 

@@ -8,7 +8,11 @@ and the phase's name, so a kitchen trains the same whether or not other kitchens
 The sequential protocol has one phase per kitchen (``repeat`` times over) too, but one network and
 optimiser learn them all: a phase starts a fresh replay buffer and epsilon schedule only, its
 generator seeded from the run's seed and the phase's number. `agent.continual` keeps each finished
-kitchen's memory, draws the strategy's batches from them and writes ``continual.json``.
+kitchen's memory, draws the strategy's batches from them and writes ``continual.json``. An online
+adaptation run (``adapt_from``) is a sequential run whose first phase starts from a finished run's
+network and memories (`agent.adaptation_start`) and whose phases train only its new kitchens; once
+they end, each new kitchen is also trained from scratch, as a per-kitchen run inside the run
+directory, for forward transfer (`agent.adaptation`).
 
 After every ``eval_interval`` rounds the greedy policy is rolled out from each kitchen's fixed start
 and compared with the planner's optimal length. The best policy so far is saved (ties go to the
@@ -36,6 +40,8 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from agent.adaptation import scratch_runs, write_forward_transfer
+from agent.adaptation_start import adopt, read_source, write_start
 from agent.checkpoint import load_checkpoint, save_checkpoint
 from agent.config import TrainConfig, epsilon
 from agent.continual import ContinualRecord
@@ -47,7 +53,7 @@ from agent.nstep import NStepAccumulator
 from agent.plots import write_plots
 from agent.policy import POLICY_KIND
 from agent.replay_buffer import ReplayBuffer
-from agent.rundir import CONFIG, EVAL, METRICS, STATE, kitchen_names, policy_path, read_config
+from agent.rundir import CONFIG, EVAL, METRICS, STATE, STATE_KIND, kitchen_names, policy_path, read_config
 from agent.stopping import KitchenProgress, StoppingTracker
 from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.core.files import write_text_atomically
@@ -57,7 +63,6 @@ from kitchen_sim.planner.store import run_plans
 
 METRIC_FIELDS = ("kitchen", "episode", "return", "avg_return_100", "goals", "actions", "fails", "epsilon", "success",
                  "eval_actions", "eval_fails")
-STATE_KIND = "train-state"
 
 
 class EpisodeResult(NamedTuple):
@@ -132,7 +137,7 @@ class Trainer:
         if config.protocol == "multitask":
             self.phases = [list(range(len(self.names)))]
         else:
-            self.phases = [[i] for _ in range(config.repeat) for i in range(len(self.names))]
+            self.phases = [[i] for _ in range(config.repeat) for i in range(config.inherited, len(self.names))]
         self.phase = 0
         self.round = 0
         self.t = 0
@@ -152,9 +157,14 @@ class Trainer:
         """Create the run directory and its config; the directory must not hold a run already."""
         if (self.run_dir / CONFIG).exists():
             raise FileExistsError(f"{self.run_dir} already holds a run (use --resume {self.run_dir} to continue it)")
-        # Planned first: a kitchen whose task cannot be done leaves no half-made run behind.
+        # Checked and planned first: a run it cannot start from, or a kitchen whose task cannot be done,
+        # leaves no half-made run behind.
+        source = read_source(self.config, self.run_dir) if self.config.adapt_from else None
         self._plan_kitchens()
         self.run_dir.mkdir(parents=True, exist_ok=True)
+        if source is not None:
+            # Before config.json: a run directory with one always has what its first phase starts from.
+            write_start(self.config, self.run_dir, source)
         write_text_atomically(self.run_dir / CONFIG, json.dumps(self.config.to_json(), indent=2) + "\n")
         write_text_atomically(self.run_dir / METRICS, ",".join(METRIC_FIELDS) + "\n")
 
@@ -269,13 +279,20 @@ class Trainer:
             self._start_attempt(n_actions)
 
     def _start_sequential_phase(self, n_actions: int) -> None:
-        """Start a fresh buffer and schedule for the next kitchen; the first phase also makes the network."""
+        """Start a fresh buffer and schedule for the next kitchen; the first phase also makes the network.
+
+        An adaptation run's first network gives the baseline, then takes the earlier run's weights (`adopt`).
+        """
         assert self.continual is not None
         seq = np.random.SeedSequence([self.config.seed, zlib.crc32(b"sequential"), self.phase])
         if self.learner is None:
             torch.manual_seed(int(seq.generate_state(1)[0]))
             self.learner = DoubleDQN(self.obs_dim, n_actions, self.config)
-            self.continual.start(self.learner.greedy, [k.optimal_actions for k in self.kitchens])
+            optimal = [k.optimal_actions for k in self.kitchens]
+            self.continual.start(self.learner.greedy, optimal)
+            if self.config.adapt_from:
+                # The untrained network has given the baseline b; the phases start from the earlier run's.
+                adopt(self.learner, self.continual, optimal)
         self.rng = np.random.default_rng(seq)
         self._new_buffer()
         # Each kitchen is explored from the start of the schedule: what the network knows of the
@@ -287,6 +304,10 @@ class Trainer:
     def _end_sequential_phase(self, kitchen: int) -> None:
         """Keep the phase's memory, score every kitchen, and save the network that carries on as the policy."""
         assert self.continual is not None and self.learner is not None and self.buffer is not None
+        progress = self.kitchens[kitchen]
+        # The phase's own count: a kitchen trained again (repeat) goes on counting its episodes.
+        self.continual.to_optimal.append(None if progress.episodes_to_optimal is None else
+                                         progress.episodes_to_optimal - (progress.episodes - self.round))
         self.continual.end_phase(kitchen, self.buffer, self.learner, [k.optimal_actions for k in self.kitchens])
         self._save_policy(list(range(len(self.names))), self.continual.rows[-1], "online")
 
@@ -468,7 +489,7 @@ class Trainer:
                 self.continual.load_state_dict(meta["continual"], state.get("anchors", {}))
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise CheckpointError(f"{path}: does not fit this run ({type(exc).__name__}: {exc})") from exc
-        if self.continual is not None and self.phase:
+        if self.continual is not None and (self.phase or self.config.inherited):
             # Outside the state's try, so a bad memory file's error names that file, not the state;
             # and before metrics.csv is cut back, so a resume it stops leaves the run as it was.
             self.continual.load_memories(self.phase, meta["n_actions"])
@@ -512,7 +533,7 @@ def train(config: TrainConfig, run_dir: str | os.PathLike[str], *, progress: boo
     """
     trainer = Trainer(config, run_dir, progress=progress, threads=threads, report=report)
     trainer.start()
-    return trainer.run()
+    return _finish(trainer)
 
 
 def resume(run_dir: str | os.PathLike[str], *, progress: bool = False, threads: int = 1,
@@ -536,4 +557,24 @@ def resume(run_dir: str | os.PathLike[str], *, progress: bool = False, threads: 
     """
     trainer = Trainer(read_config(run_dir), run_dir, progress=progress, threads=threads, report=report)
     trainer.load_state()
-    return trainer.run()
+    return _finish(trainer)
+
+
+def _finish(trainer: Trainer) -> dict[str, Any]:
+    """Train the trainer's remaining phases; an adaptation run then trains (or resumes) its from-scratch runs.
+
+    Returns:
+        The run's ``eval.json`` document.
+    """
+    doc = trainer.run()
+    if trainer.config.adapt_from:
+        for config, run_dir in scratch_runs(trainer.config, trainer.run_dir):
+            scratch = Trainer(config, run_dir, progress=trainer.progress, threads=trainer.threads)
+            # A finished one is only evaluated again, to the same eval.json.
+            if (run_dir / CONFIG).is_file():
+                scratch.load_state()
+            else:
+                scratch.start()
+            scratch.run()
+        write_forward_transfer(trainer.config, trainer.run_dir)
+    return doc
