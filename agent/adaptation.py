@@ -8,7 +8,8 @@ as an ordinary per-kitchen run with the same learner settings and seed, into
 ``OUT/from-scratch/<kitchen>/``, for forward transfer in episodes to optimal.
 
 This module is what needs no torch: RUN's config and record checked (`source_config`), the adaptation
-run's config (`adaptation_config`) and directory (`check_out`), the from-scratch runs' (`scratch_runs`)
+run's config (`adaptation_config`) and directory (`check_out`), the from-scratch runs' (`scratch_runs`,
+each a `scratch_config`)
 and the forward-transfer record (`forward_transfer`, written into ``continual.json`` by
 `write_forward_transfer`).
 """
@@ -22,6 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from agent.config import ADDED_LATER, SEQUENTIAL_ONLY, STRATEGY_FIELDS, TrainConfig
+from agent.continual_metrics import episode_transfer
 from agent.rundir import CONTINUAL, EVAL, FROM_SCRATCH, kitchen_names, read_config, row_is_optimal
 from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.core.files import write_text_atomically
@@ -124,10 +126,25 @@ def scratch_runs(config: TrainConfig, run_dir: str | os.PathLike[str]) -> list[t
     Returns:
         ``[(config, directory)]``, one per new kitchen.
     """
+    return [(scratch_config(config, kitchen), Path(run_dir) / FROM_SCRATCH / display_name(kitchen))
+            for kitchen in config.kitchens[config.inherited:]]
+
+
+def scratch_config(config: TrainConfig, kitchen: str) -> TrainConfig:
+    """Return the from-scratch run of one kitchen of a sequential config, for forward transfer.
+
+    Args:
+        config: A sequential run's config.
+        kitchen: One of its kitchens.
+
+    Returns:
+        An ordinary per-kitchen config of that kitchen alone with the same learner settings, seed and
+        episode budget: the sequential protocol's fields at their defaults, and no restarts, as the
+        sequential protocol has none.
+    """
     plain = {**config.to_json(), **{name: ADDED_LATER[name] for name in SEQUENTIAL_ONLY},
              "protocol": "per-kitchen", "extra": {}}
-    return [(TrainConfig(**{**plain, "kitchens": [kitchen]}), Path(run_dir) / FROM_SCRATCH / display_name(kitchen))
-            for kitchen in config.kitchens[config.inherited:]]
+    return TrainConfig(**{**plain, "kitchens": [kitchen]})
 
 
 def forward_transfer(config: TrainConfig, run_dir: str | os.PathLike[str]) -> dict[str, Any]:
@@ -165,9 +182,9 @@ def forward_transfer(config: TrainConfig, run_dir: str | os.PathLike[str]) -> di
             if row_is_optimal(row):
                 scratch = training["episodes"] if training["episodes_to_optimal"] is None else \
                     training["episodes_to_optimal"]
-            charged = [budget if e is None else e for e in (adapted[phase], scratch)]
             rows.append({"kitchen": row["name"], "adapted": adapted[phase], "from_scratch": scratch,
-                         "FT": 1 - charged[0] / charged[1], "run": f"{FROM_SCRATCH}/{scratch_dir.name}"})
+                         "FT": episode_transfer(adapted[phase], scratch, budget),
+                         "run": f"{FROM_SCRATCH}/{scratch_dir.name}"})
     except (OSError, ValueError, KeyError, IndexError, TypeError) as exc:
         raise CheckpointError(f"{run_dir}: cannot read the forward transfer's runs ({type(exc).__name__}: "
                               f"{exc})") from None

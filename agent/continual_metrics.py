@@ -76,3 +76,18 @@ def lost(names: Sequence[str], before: Sequence[float], after: Sequence[float]) 
         raise ValueError(f"{len(names)} kitchens need as many scores before ({len(before)}) and after ({len(after)})")
     drops = {name: b - a for name, b, a in zip(names, before, after, strict=True)}
     return {"kitchens": drops, "mean": sum(drops.values()) / len(drops)}
+
+
+def episode_transfer(adapted: int | None, scratch: int | None, budget: int) -> float:
+    """Return forward transfer FT in episodes to optimal: 1 − adapted / from scratch.
+
+    Args:
+        adapted: Episodes the kitchen's phase took to become optimal with 0 fails; None: never.
+        scratch: Episodes its from-scratch run took; None: never.
+        budget: The episode budget, charged to a side that never became optimal (as a sweep charges it).
+
+    Returns:
+        0 when both took as many episodes, up to 1 when the phase needed fewer, below 0 when it needed more.
+    """
+    charged = [budget if e is None else e for e in (adapted, scratch)]
+    return 1 - charged[0] / charged[1]

@@ -3,7 +3,9 @@
 One goal-observation network learns the kitchens in order (``kitchen-sim train --protocol
 sequential``), with every strategy of ``--strategies``, on every seed of ``--seeds``, and once more
 in the reversed order on ``--reversed-seed``. Beside them, ``multitask`` trains one network on the
-same kitchens at once, on the same seeds: the upper bound. Every run is what ``kitchen-sim train
+same kitchens at once, on the same seeds: the upper bound. And each kitchen is trained from scratch
+on each of those seeds, as the per-kitchen run an adaptation run compares with
+(`agent.adaptation.scratch_config`), for forward transfer FT. Every run is what ``kitchen-sim train
 --protocol P --kitchens K --seed S [--strategy X] [--episodes N]`` would run.
 
 Each group (a strategy in one order, or multitask) is a sweep (`agent.sweep.engine.run_sweep`, on a
@@ -17,8 +19,8 @@ and the optimal-action ratio (`agent.continual_metrics`), as means with 90 % per
 intervals over seeds (`bootstrap_interval`: numpy's ``default_rng(0)``, not rliable, whose bootstrap
 draws from numpy's global generator whatever ``random_state`` it is given); the share of
 kitchen x seed pairs whose final greedy rollout is optimal with 0 fails (the issue's P >= 0.95);
-the share of probed updates that raised the earlier kitchens' loss; env steps and wall-clock per
-run. Multitask's runs are scored from their ``eval.json`` (`agent.sweep.summary.read_trials`). The
+the share of probed updates that raised the earlier kitchens' loss; FT (`add_forward_transfer`); env
+steps and wall-clock per run. Multitask's runs are scored from their ``eval.json`` (`agent.sweep.summary.read_trials`). The
 report is printed and written to ``--out``/report.md.
 
     python benchmarks/continual.py --jobs 2
@@ -43,10 +45,12 @@ from typing import Any, NoReturn
 
 import numpy as np
 
+from agent.adaptation import scratch_config
 from agent.config import STRATEGIES
+from agent.continual_metrics import episode_transfer
 from agent.kitchens import parse_kitchens
-from agent.rundir import CONTINUAL, read_config, row_is_optimal
-from agent.sweep.spec import SweepSpec, SweepSpecError, build_spec, parse_seeds, trials
+from agent.rundir import CONTINUAL, EVAL, read_config, row_is_optimal
+from agent.sweep.spec import SweepSpec, SweepSpecError, build_spec, parse_seeds, trial_config, trials
 from agent.sweep.summary import TRIALS, read_trials
 from agent.sweep.trial import run_metrics
 from kitchen_sim.core.errors import KitchenSimError
@@ -57,6 +61,8 @@ METRICS = ("P", "F", "BWT", "FWT")
 SCORES = {"success": "success (completed with 0 fails)", "optimal_ratio": "optimal-action ratio"}
 """The two scores of ``continual.json``, with how the report names them."""
 MULTITASK = "multitask"
+FROM_SCRATCH = "from scratch"
+"""The group of per-kitchen runs that forward transfer FT compares each phase with."""
 CONFIDENCE = 0.90
 BOOTSTRAP_REPS = 2000
 BOOTSTRAP_SEED = 0
@@ -103,7 +109,20 @@ def groups(kitchens: Sequence[str], seeds: Sequence[int], reversed_seed: int, st
         out.append(Group(f"{strategy} reversed", f"{strategy}-reversed",
                          _spec("sequential", kitchens[::-1], [reversed_seed], fields)))
     out.append(Group(MULTITASK, MULTITASK, _spec(MULTITASK, kitchens, seeds, budget)))
+    if strategies:
+        out.append(Group(FROM_SCRATCH, "from-scratch", build_spec(
+            seeds=sorted({*seeds, reversed_seed}), protocols=["per-kitchen"], kitchens=[",".join(kitchens)],
+            fields=_scratch_fields(kitchens, budget))))
     return out
+
+
+def _scratch_fields(kitchens: Sequence[str], budget: dict[str, list[Any]]) -> dict[str, list[Any]]:
+    """The grid fields that make a per-kitchen trial the from-scratch run of a sequential one (`scratch_config`)."""
+    sequential = trial_config("sequential", tuple(kitchens), 0, {name: values[0] for name, values in budget.items()})
+    scratch = scratch_config(sequential, kitchens[0]).to_json()
+    plain = trial_config("per-kitchen", tuple(kitchens[:1]), 0, {}).to_json()
+    return {name: [value] for name, value in scratch.items()
+            if name not in ("kitchens", "protocol", "seed") and value != plain[name]}
 
 
 def _spec(protocol: str, kitchens: Sequence[str], seeds: Sequence[int], fields: dict[str, list[Any]]) -> SweepSpec:
@@ -159,14 +178,63 @@ def run_scores(trial_dir: Path, records: list[dict[str, Any]]) -> dict[str, Any]
     if config.protocol == "sequential":
         doc = json.loads((trial_dir / CONTINUAL).read_text())
         final = doc["evaluations"]["phases"][-1]
+        training = {t["name"]: t for t in json.loads((trial_dir / EVAL).read_text())["training"]}
+        to_optimal = []
+        for name, rows in zip(doc["phases"], doc["evaluations"]["phases"], strict=True):
+            # One pass (the benchmark has no --repeat): the kitchen's training record is its phase's.
+            t = training[name]
+            ended_optimal = row_is_optimal(next(r for r in rows if r["name"] == name))
+            to_optimal.append((name, (t["episodes_to_optimal"] or t["episodes"]) if ended_optimal else None))
         return {**run, **{s: {m: doc[s][m] for m in METRICS} for s in SCORES if s in doc},
                 "optimal": _mean([row_is_optimal(r) for r in final]),
-                "loss_raised": doc["loss_raised"]["fraction"]}
+                "loss_raised": doc["loss_raised"]["fraction"], "to_optimal": to_optimal,
+                "budget": config.episodes}
     clean = [r["success"] and r["fails"] == 0 for r in records]
-    return {**run, "success": {"P": _mean(clean)},
+    return {**run, "to_optimal": [(r["kitchen"], r["episodes_to_optimal"]) for r in records],
+            "success": {"P": _mean(clean)},
             "optimal_ratio": {"P": _mean([r["optimal_actions"] / r["actions"] if ok else 0.0
                                           for r, ok in zip(records, clean, strict=True)])},
             "optimal": _mean([r["optimal"] for r in records])}
+
+
+def collect(chosen: list[Group], root: Path) -> tuple[dict[str, dict[str, Any]], dict[str, int], list[str]]:
+    """Read every group's finished runs and summarise them, the sequential ones with their FT.
+
+    Args:
+        chosen: The groups.
+        root: ``--out``.
+
+    Returns:
+        `summary` by group label, the runs each group asks for, and the ids of the trials not finished.
+    """
+    finished, wanted, unfinished = {}, {}, []
+    for group in chosen:
+        finished[group.label], missing = group_runs(group, root)
+        wanted[group.label] = len(finished[group.label]) + len(missing)
+        unfinished += missing
+    for group in chosen:
+        if group.spec.protocols == ("sequential",):
+            add_forward_transfer(finished[group.label], finished.get(FROM_SCRATCH, []))
+    return {label: summary(runs) for label, runs in finished.items()}, wanted, unfinished
+
+
+def add_forward_transfer(runs: list[dict[str, Any]], scratch: list[dict[str, Any]]) -> None:
+    """Give each sequential run its forward transfer FT against the from-scratch runs of its seed.
+
+    FT of a run is the mean, over its phases after the first, of `episode_transfer`: 1 − the phase's
+    episodes to optimal (when its kitchen's rollout at the phase's end is optimal with 0 fails) over
+    the from-scratch run's, either charged the run's episode budget when never optimal. A run whose
+    seed lacks a from-scratch run of one of its kitchens gets none.
+
+    Args:
+        runs: `run_scores` of a sequential group's runs, given ``FT`` in place.
+        scratch: `run_scores` of the from-scratch group's runs (one kitchen each).
+    """
+    by = {(r["to_optimal"][0][0], r["seed"]): r["to_optimal"][0][1] for r in scratch}
+    for run in runs:
+        later = run["to_optimal"][1:]
+        if all((name, run["seed"]) in by for name, _ in later):
+            run["FT"] = _mean([episode_transfer(e, by[name, run["seed"]], run["budget"]) for name, e in later])
 
 
 def bootstrap_interval(values: Sequence[float]) -> dict[str, float]:
@@ -209,6 +277,7 @@ def summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
         doc[score] = {m: over([r.get(score, {}).get(m) for r in runs]) for m in METRICS}
     doc["optimal"] = over([r["optimal"] for r in runs])
     doc["loss_raised"] = over([r.get("loss_raised") for r in runs])
+    doc["FT"] = over([r.get("FT") for r in runs])
     for cost in ("env_steps", "wall_clock_s"):
         values = [r[cost] for r in runs]
         doc[cost] = {"mean": _mean(values), "total": sum(values)} if runs else None
@@ -256,22 +325,24 @@ def report(chosen: list[Group], summaries: dict[str, dict[str, Any]], wanted: di
              f"Means over seeds with {CONFIDENCE:.0%} percentile bootstrap intervals ({BOOTSTRAP_REPS:,} resamples "
              f"of the seeds, numpy default_rng({BOOTSTRAP_SEED})); one run shows its value alone. P, F, BWT, FWT as "
              "in docs/continual.md. *optimal at end*: kitchen x seed pairs whose final greedy rollout is optimal "
-             "with 0 fails. *loss raised*: probed updates that raised the earlier kitchens' loss. Multitask has "
-             "no phases, so no F, BWT or FWT."]
+             "with 0 fails. *loss raised*: probed updates that raised the earlier kitchens' loss. *FT*: 1 - a "
+             "phase's episodes to optimal over its kitchen's from-scratch run's (same seed, a budget charged "
+             "when never), averaged over the phases after the first. Multitask and the from-scratch runs have "
+             "no phases, so no F, BWT, FWT or FT."]
     for score, title in SCORES.items():
         costs = score == "success"
         lines += ["", f"## {title}", "",
                   "| group | seeds (runs) | P | F | BWT | FWT |"
-                  + (" optimal at end | loss raised | env steps per run | wall-clock per run (all runs) |"
+                  + (" FT | optimal at end | loss raised | env steps per run | wall-clock per run (all runs) |"
                      if costs else ""),
-                  "|---|---|---|---|---|---|" + ("---|---|---|---|" if costs else "")]
+                  "|---|---|---|---|---|---|" + ("---|---|---|---|---|" if costs else "")]
         for group in chosen:
             s = summaries[group.label]
             cells = [group.label, f"{','.join(map(str, s['seeds'])) or '-'} ({s['runs']}/{wanted[group.label]})",
                      *(_cell(s[score][m]) for m in METRICS)]
             if costs:
                 steps, clock = s["env_steps"], s["wall_clock_s"]
-                cells += [_cell(s["optimal"]), _cell(s["loss_raised"]),
+                cells += [_cell(s["FT"]), _cell(s["optimal"]), _cell(s["loss_raised"]),
                           "-" if steps is None else f"{steps['mean']:,.0f}",
                           "-" if clock is None else f"{clock['mean']:.0f} s ({clock['total']:.0f} s)"]
             lines.append("| " + " | ".join(cells) + " |")
@@ -357,11 +428,7 @@ def main() -> None:
                 p.exit(130, f"continual.py: interrupted: {exc}\n")
             except SweepFailedError as exc:
                 p.exit(1, f"continual.py: {exc}\n")
-    summaries, wanted, unfinished = {}, {}, []
-    for group in chosen:
-        runs, missing = group_runs(group, root)
-        summaries[group.label], wanted[group.label] = summary(runs), len(runs) + len(missing)
-        unfinished += missing
+    summaries, wanted, unfinished = collect(chosen, root)
     if not any(s["runs"] for s in summaries.values()):
         p.exit(1, f"continual.py: no finished runs of these groups under {root}\n")
     text = report(chosen, summaries, wanted, unfinished, strategies)
