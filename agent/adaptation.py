@@ -24,7 +24,7 @@ from typing import Any
 
 from agent.config import ADDED_LATER, SEQUENTIAL_ONLY, STRATEGY_FIELDS, TrainConfig
 from agent.continual_metrics import episode_transfer
-from agent.rundir import CONTINUAL, EVAL, FROM_SCRATCH, kitchen_names, read_config, row_is_optimal
+from agent.rundir import CONTINUAL, EVAL, FROM_SCRATCH, episodes_to_optimal, kitchen_names, read_config
 from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.core.files import write_text_atomically
 from kitchen_sim.scenes import display_name
@@ -51,6 +51,8 @@ def source_config(run_dir: str | os.PathLike[str]) -> TrainConfig:
         complete = json.loads(path.read_text())["complete"]
     except FileNotFoundError:
         raise CheckpointError(f"{path}: missing (the run has not finished a phase)") from None
+    except OSError as exc:
+        raise CheckpointError(f"{path}: cannot be read ({type(exc).__name__}: {exc})") from None
     except (ValueError, KeyError, TypeError) as exc:
         raise CheckpointError(f"{path}: not a sequential run's record ({type(exc).__name__}: {exc})") from None
     if complete is not True:
@@ -177,11 +179,8 @@ def forward_transfer(config: TrainConfig, run_dir: str | os.PathLike[str]) -> di
         adapted = json.loads((run_dir / CONTINUAL).read_text())["episodes_to_optimal"]
         for phase, (_, scratch_dir) in enumerate(scratch_runs(config, run_dir)):
             doc = json.loads((scratch_dir / EVAL).read_text())
-            row, training = doc["kitchens"][0], doc["training"][0]
-            scratch = None
-            if row_is_optimal(row):
-                scratch = training["episodes"] if training["episodes_to_optimal"] is None else \
-                    training["episodes_to_optimal"]
+            row = doc["kitchens"][0]
+            scratch = episodes_to_optimal(row, doc["training"][0])
             rows.append({"kitchen": row["name"], "adapted": adapted[phase], "from_scratch": scratch,
                          "FT": episode_transfer(adapted[phase], scratch, budget),
                          "run": f"{FROM_SCRATCH}/{scratch_dir.name}"})

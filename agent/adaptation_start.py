@@ -124,6 +124,31 @@ def write_start(config: TrainConfig, run_dir: str | os.PathLike[str], source: So
                      "n_actions": source.n_actions})
 
 
+def read_start(record: ContinualRecord, n_actions: int) -> dict[str, Any]:
+    """Read an adaptation run's ``checkpoints/start.pt`` and its copied memories (into ``record``), checking both.
+
+    A resume of a run cut before its first state calls this before it touches ``metrics.csv``, so a
+    bad start leaves the run as it was.
+
+    Args:
+        record: The run's record.
+        n_actions: The run's action count, which every stored action must fit.
+
+    Returns:
+        The start's tensors.
+
+    Raises:
+        CheckpointError: If ``start.pt`` or a copied memory file is missing, corrupt or of another config.
+    """
+    path = record.run_dir / START
+    state, meta = load_checkpoint(path, kind=START_KIND)
+    if not record.config.matches(meta.get("config_digest")):
+        raise CheckpointError(f"{path}: was written by another config (digest {meta.get('config_digest')}, "
+                              f"{record.run_dir / CONFIG} has {record.config.digest()})")
+    record.load_memories(0, n_actions)
+    return state
+
+
 def adopt(learner: DoubleDQN, record: ContinualRecord, optimal: list[int]) -> None:
     """Start the first phase of an adaptation run from ``checkpoints/start.pt`` and the copied memories.
 
@@ -140,17 +165,13 @@ def adopt(learner: DoubleDQN, record: ContinualRecord, optimal: list[int]) -> No
     """
     config = record.config
     path = record.run_dir / START
-    state, meta = load_checkpoint(path, kind=START_KIND)
-    if not config.matches(meta.get("config_digest")):
-        raise CheckpointError(f"{path}: was written by another config (digest {meta.get('config_digest')}, "
-                              f"{record.run_dir / CONFIG} has {config.digest()})")
+    state = read_start(record, learner.n_actions)
     try:
         learner.load_state_dict(state["learner"])
     except (KeyError, TypeError, ValueError, RuntimeError) as exc:
         raise CheckpointError(f"{path}: does not fit this run ({type(exc).__name__}: {exc})") from None
     record.anchors = _anchors(path, state.get("anchors"), learner, config.inherited) if config.strategy == "ewc" \
         else {}
-    record.load_memories(0, learner.n_actions)
     record.before = record.score(learner.greedy, optimal)
 
 

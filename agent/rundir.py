@@ -89,3 +89,20 @@ def read_config(run_dir: str | os.PathLike[str]) -> TrainConfig:
 def row_is_optimal(row: dict[str, Any]) -> bool:
     """Return whether an evaluation row (``eval.json``, ``continual.json``) is optimal with 0 fails."""
     return bool(row["success"]) and row["actions"] == row["optimal_actions"] and row["fails"] == 0
+
+
+def episodes_to_optimal(row: dict[str, Any], training: dict[str, Any]) -> int | None:
+    """Return the episodes a kitchen took to become optimal with 0 fails, or None when its row is not.
+
+    Args:
+        row: Its evaluation row (`row_is_optimal`).
+        training: Its ``eval.json`` training record: ``episodes`` and ``episodes_to_optimal`` (None when
+            the run trained its whole budget without ``until_optimal`` recording when, so the
+            episodes it trained count).
+
+    Returns:
+        The episodes, or None.
+    """
+    if not row_is_optimal(row):
+        return None
+    return training["episodes"] if training["episodes_to_optimal"] is None else training["episodes_to_optimal"]

@@ -41,7 +41,7 @@ import torch
 from tqdm import tqdm
 
 from agent.adaptation import scratch_runs, write_forward_transfer
-from agent.adaptation_start import adopt, read_source, write_start
+from agent.adaptation_start import adopt, read_source, read_start, write_start
 from agent.checkpoint import load_checkpoint, save_checkpoint
 from agent.config import TrainConfig, epsilon
 from agent.continual import ContinualRecord
@@ -55,6 +55,7 @@ from agent.policy import POLICY_KIND
 from agent.replay_buffer import ReplayBuffer
 from agent.rundir import CONFIG, EVAL, METRICS, STATE, STATE_KIND, kitchen_names, policy_path, read_config
 from agent.stopping import KitchenProgress, StoppingTracker
+from kitchen_sim.core.actions import Actions
 from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.core.files import write_text_atomically
 from kitchen_sim.env.encoding import obs_size
@@ -464,6 +465,9 @@ class Trainer:
         path = self.run_dir / STATE
         if not path.is_file() and (self.run_dir / METRICS).is_file():
             self._plan_kitchens()
+            if self.continual is not None and self.config.adapt_from:
+                # Checked now, though the first phase reads them again: a bad start must leave metrics.csv be.
+                read_start(self.continual, len(Actions))
             self._truncate_metrics()
             return
         state, meta = load_checkpoint(path, kind=STATE_KIND)

@@ -20,8 +20,8 @@ intervals over seeds (`bootstrap_interval`: numpy's ``default_rng(0)``, not rlia
 draws from numpy's global generator whatever ``random_state`` it is given); the share of
 kitchen x seed pairs whose final greedy rollout is optimal with 0 fails (the issue's P >= 0.95);
 the share of probed updates that raised the earlier kitchens' loss; FT (`add_forward_transfer`); env
-steps and wall-clock per run. Multitask's runs are scored from their ``eval.json`` (`agent.sweep.summary.read_trials`). The
-report is printed and written to ``--out``/report.md.
+steps and wall-clock per run. Multitask's runs are scored from their ``eval.json``
+(`agent.sweep.summary.read_trials`). The report is printed and written to ``--out``/report.md.
 
     python benchmarks/continual.py --jobs 2
     python benchmarks/continual.py --kitchens grab-apple,coffee-on --seeds 0 --strategies finetune,replay \\
@@ -49,7 +49,7 @@ from agent.adaptation import scratch_config
 from agent.config import STRATEGIES
 from agent.continual_metrics import episode_transfer
 from agent.kitchens import parse_kitchens
-from agent.rundir import CONTINUAL, EVAL, read_config, row_is_optimal
+from agent.rundir import CONTINUAL, EVAL, episodes_to_optimal, read_config, row_is_optimal
 from agent.sweep.spec import SweepSpec, SweepSpecError, build_spec, parse_seeds, trial_config, trials
 from agent.sweep.summary import TRIALS, read_trials
 from agent.sweep.trial import run_metrics
@@ -181,10 +181,10 @@ def run_scores(trial_dir: Path, records: list[dict[str, Any]]) -> dict[str, Any]
         training = {t["name"]: t for t in json.loads((trial_dir / EVAL).read_text())["training"]}
         to_optimal = []
         for name, rows in zip(doc["phases"], doc["evaluations"]["phases"], strict=True):
-            # One pass (the benchmark has no --repeat): the kitchen's training record is its phase's.
-            t = training[name]
-            ended_optimal = row_is_optimal(next(r for r in rows if r["name"] == name))
-            to_optimal.append((name, (t["episodes_to_optimal"] or t["episodes"]) if ended_optimal else None))
+            # One pass (the benchmark has no --repeat): the kitchen's training record is its phase's, and
+            # the row scored as the phase ended says whether it ended optimal.
+            row = next(r for r in rows if r["name"] == name)
+            to_optimal.append((name, episodes_to_optimal(row, training[name])))
         return {**run, **{s: {m: doc[s][m] for m in METRICS} for s in SCORES if s in doc},
                 "optimal": _mean([row_is_optimal(r) for r in final]),
                 "loss_raised": doc["loss_raised"]["fraction"], "to_optimal": to_optimal,

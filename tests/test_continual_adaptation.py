@@ -13,6 +13,7 @@ from agent.adaptation import adaptation_config, forward_transfer, scratch_runs
 from agent.checkpoint import load_checkpoint
 from agent.config import TrainConfig, cli_values
 from agent.memories import load_memory
+from agent.rundir import row_is_optimal
 from agent.train import train
 from kitchen_sim.cli import main
 
@@ -121,8 +122,13 @@ def test_an_adaptation_run_starts_from_runs_network_and_memories_and_leaves_run_
     training = {t["name"]: t for t in json.loads((out / "eval.json").read_text())["training"]}
     assert doc["episodes_to_optimal"] == [training[name]["episodes_to_optimal"]]
     assert training[name]["episodes"] == 8 and training["grab-apple"]["episodes"] == 0
-    assert doc["forward_transfer"] == forward_transfer(TrainConfig.from_json(config), out)
     row = doc["forward_transfer"]["kitchens"][0]
+    scratch_doc = json.loads((scratch / "eval.json").read_text())
+    scratch_optimal = row_is_optimal(scratch_doc["kitchens"][0])
+    assert row["from_scratch"] == (scratch_doc["training"][0]["episodes_to_optimal"] if scratch_optimal else None)
+    assert row["adapted"] == doc["episodes_to_optimal"][0]
+    charged = [8 if e is None else e for e in (row["adapted"], row["from_scratch"])]
+    assert row["FT"] == pytest.approx(1 - charged[0] / charged[1]) == doc["forward_transfer"]["mean"]
     assert (row["kitchen"], row["run"], doc["forward_transfer"]["budget"]) == (name, f"from-scratch/{name}", 8)
     assert main(["evaluate", str(scratch), "--no-episodes"]) in (0, 1)
 
@@ -156,6 +162,22 @@ def test_an_interrupted_adaptation_run_resumes_without_run_to_the_same_files(sou
     for path in (*FILES, f"memories/{name}.npz", f"from-scratch/{name}/metrics.csv",
                  f"from-scratch/{name}/checkpoints/policy-{name}.pt"):
         assert (cut / path).read_bytes() == (whole / path).read_bytes(), path
+
+
+@pytest.mark.parametrize("damage", ["checkpoints/start.pt", "memories/grab-apple.npz"])
+def test_a_resume_before_the_first_state_refuses_a_bad_start_and_leaves_metrics_as_they_were(
+        source, adapted, tmp_path, interrupted_train, capsys, damage):
+    config, _ = adapted
+    cut = tmp_path / "cut"
+    interrupted_train(config, cut, at=3)  # before the first state: the resume starts again from start.pt
+    assert not (cut / "checkpoints" / "state.pt").is_file()
+    (cut / damage).write_bytes((cut / damage).read_bytes()[:200])
+    capsys.readouterr()
+    before = _files(cut)
+    assert main(["train", "--resume", str(cut), "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and Path(damage).name in err[0], err
+    assert _files(cut) == before
 
 
 def test_the_same_adaptation_again_gives_the_same_files(source, adapted, tmp_path):

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
@@ -261,21 +262,17 @@ def test_a_distill_update_differentiates_the_td_loss_plus_the_weighted_squared_e
     teacher_q = torch.tensor(np.random.default_rng(2).normal(size=(5, 3)), dtype=torch.float32)
     torch.manual_seed(0)
     learner, probe = DoubleDQN(OBS, 3, config), DoubleDQN(OBS, 3, config)
-    probe.load_state_dict(learner.state_dict())
+    start = copy.deepcopy(learner.state_dict())
+    probe.load_state_dict(start)
     # The TD loss plus 3 x the mean, over rows and actions, of (Q - held q)^2.
     held = held_targets(teacher_q, 0.2)
     (probe.loss(batch) + 3.0 * ((probe.online(teacher_obs) - held) ** 2).mean()).backward()
     learner.update(batch, teacher=(teacher_obs, teacher_q))
     assert torch.allclose(_flat_grad(learner), _flat_grad(probe), atol=1e-6)
-    assert not torch.allclose(_flat_grad(learner), _flat_grad(_plain_step(config, learner, batch)), atol=1e-4)
-
-
-def _plain_step(config: TrainConfig, like: DoubleDQN, batch: Batch) -> DoubleDQN:
-    """A learner with ``like``'s starting weights, after one update without a teacher."""
-    torch.manual_seed(0)
     plain = DoubleDQN(OBS, 3, config)
-    plain.update(batch)
-    return plain
+    plain.load_state_dict(start)
+    plain.update(batch)  # the same step without a teacher
+    assert not torch.allclose(_flat_grad(learner), _flat_grad(plain), atol=1e-4)
 
 
 def test_distill_samples_the_buffer_alone_and_holds_every_other_finished_kitchens_teacher():

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from agent.config import TrainConfig
-from agent.rundir import CONFIG, EVAL, METRICS, kitchen_names, read_config, row_is_optimal
+from agent.rundir import CONFIG, EVAL, METRICS, episodes_to_optimal, kitchen_names, read_config, row_is_optimal
 from agent.stopping import KitchenProgress
 from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.core.files import write_text_atomically
@@ -115,12 +115,10 @@ def kitchen_records(trial_dir: str | os.PathLike[str]) -> list[dict[str, Any]]:
             row, t = rows[name], training[name]
             optimal = row_is_optimal(row)
             total, to_optimal = steps[name]
-            # A run trained its full budget (no --until-optimal) without recording when it became optimal.
-            episodes_to_optimal = t["episodes_to_optimal"] if t["episodes_to_optimal"] is not None else t["episodes"]
             records.append({"kitchen": name, "optimal": optimal, "success": bool(row["success"]),
                             "actions": row["actions"], "fails": row["fails"],
                             "optimal_actions": row["optimal_actions"], "episodes": t["episodes"],
-                            "episodes_to_optimal": episodes_to_optimal if optimal else None,
+                            "episodes_to_optimal": episodes_to_optimal(row, t),
                             "env_steps": total,
                             "env_steps_to_optimal": (total if to_optimal is None else to_optimal) if optimal else None,
                             "wall_clock_s": t["wall_clock_s"], "budget_episodes": budget_episodes(config),
