@@ -264,15 +264,16 @@ def summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
         runs: `run_scores` of the group's finished runs.
 
     Returns:
-        ``runs`` and ``seeds``; per score of `SCORES` and metric, `bootstrap_interval` or None (no
-        run has it); the same for ``optimal`` and ``loss_raised``; ``env_steps`` and
+        ``runs`` and ``seeds`` (each once: a from-scratch group has a run per kitchen and seed); per
+        score of `SCORES` and metric, `bootstrap_interval` or None (no run has it); the same for
+        ``optimal``, ``loss_raised`` and ``FT``; ``env_steps`` and
         ``wall_clock_s``, each ``mean`` and ``total`` over the runs (None without runs).
     """
     def over(values: list[float | None]) -> dict[str, float] | None:
         given = [v for v in values if v is not None]
         return bootstrap_interval(given) if given else None
 
-    doc: dict[str, Any] = {"runs": len(runs), "seeds": [r["seed"] for r in runs]}
+    doc: dict[str, Any] = {"runs": len(runs), "seeds": sorted({r["seed"] for r in runs})}
     for score in SCORES:
         doc[score] = {m: over([r.get(score, {}).get(m) for r in runs]) for m in METRICS}
     doc["optimal"] = over([r["optimal"] for r in runs])
