@@ -5,8 +5,9 @@ The modules, each with one job: `config` (the run's dataclass), `qnetwork`, `rep
 `learner` (acting and one gradient step), `stopping` (patience, plateaus, restarts), `train` (the
 per-kitchen, multitask and sequential protocols), `continual` (the sequential protocol's memories,
 batches and performance matrices), `continual_metrics` (P, F, BWT, FWT), `memories` (per-kitchen
-memory files), `replay_mixing`, `agem`, `gem` and `ewc` (its strategies), `rundir` (a run
-directory's files), `checkpoint`, `policy`,
+memory files and their teachers), `replay_mixing`, `agem`, `gem` and `ewc` (its strategies;
+``distill`` is `learner`'s teacher term), `adaptation` and `adaptation_start` (continuing a finished
+sequential run on new kitchens), `rundir` (a run directory's files), `checkpoint`, `policy`,
 `evaluate`, `plots`, `throughput` (timing training), `sweep` (many runs on Ray Tune, with
 intervals) and `cli` (the ``train``, ``evaluate`` and ``sweep`` commands, and run policies for
 ``record``). Torch is the ``train`` extra; `config`, `rundir` and
