@@ -118,8 +118,8 @@ def scratch_runs(config: TrainConfig, run_dir: str | os.PathLike[str]) -> list[t
     """Return the from-scratch run of each new kitchen: its config and directory, in the config's order.
 
     Each is an ordinary per-kitchen run of the adaptation run's learner settings, seed and episode
-    budget (the sequential protocol's settings at their defaults, and no restarts, as the sequential
-    protocol has none), in ``run_dir/from-scratch/<kitchen>/``.
+    budget and restarts (the sequential protocol's settings at their defaults), in
+    ``run_dir/from-scratch/<kitchen>/``.
 
     Args:
         config: The adaptation run's config.
@@ -140,9 +140,9 @@ def scratch_config(config: TrainConfig, kitchen: str) -> TrainConfig:
         kitchen: One of its kitchens.
 
     Returns:
-        An ordinary per-kitchen config of that kitchen alone with the same learner settings, seed and
-        episode budget: the sequential protocol's fields at their defaults, and no restarts, as the
-        sequential protocol has none.
+        An ordinary per-kitchen config of that kitchen alone with the same learner settings, seed,
+        episode budget and restarts (0 unless ``distill``'s): the sequential protocol's fields at their
+        defaults.
     """
     plain = {**config.to_json(), **{name: ADDED_LATER[name] for name in SEQUENTIAL_ONLY},
              "protocol": "per-kitchen", "extra": {}}

@@ -18,7 +18,17 @@ from pathlib import Path
 
 from agent import require_train_extra
 from agent.adaptation import adaptation_config, check_out
-from agent.config import MULTITASK, OBS_MODES, PROTOCOLS, START_MODES, STRATEGIES, TUNED, TrainConfig, cli_values
+from agent.config import (
+    MULTITASK,
+    OBS_MODES,
+    PROTOCOLS,
+    SEQUENTIAL_DISTILL,
+    START_MODES,
+    STRATEGIES,
+    TUNED,
+    TrainConfig,
+    cli_values,
+)
 from agent.kitchens import parse_kitchens
 from agent.rundir import CONTINUAL, kitchen_names, read_config, row_is_optimal
 from kitchen_sim.cli import UsageError, emit, seed
@@ -82,8 +92,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         f"evaluations (default {TUNED['plateau']}, multitask {MULTITASK['plateau']}; --paper: 0, off)")
     p.add_argument("--restarts", type=int, default=None,
                    help="fresh networks a kitchen may start after a plateau above the optimum, keeping the best "
-                        f"policy (default {TUNED['restarts']}, multitask {MULTITASK['restarts']}; sequential and "
-                        "--paper: 0)")
+                        f"policy (default {TUNED['restarts']}, multitask {MULTITASK['restarts']}, sequential 0 but "
+                        f"--strategy distill {SEQUENTIAL_DISTILL['restarts']}; --paper: 0)")
     p.add_argument("--out", default=None, help="run directory to create (default runs/<protocol>-seed<S>-<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue an interrupted run from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -131,7 +141,7 @@ def config_from_args(args: argparse.Namespace) -> TrainConfig:
     Returns:
         The config.
     """
-    values = cli_values(args.protocol or "per-kitchen", paper=getattr(args, "paper", False))
+    values = cli_values(args.protocol or "per-kitchen", paper=getattr(args, "paper", False), strategy=args.strategy)
     values["kitchens"] = parse_kitchens(args.kitchens)
     for name in CONFIG_FLAGS:
         if getattr(args, name) is not None:

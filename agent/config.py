@@ -317,9 +317,11 @@ class TrainConfig:
         if self.obs_mode not in GOAL_CONDITIONED:
             raise ValueError("obs_mode: the sequential protocol needs obs_mode='goal' or 'egocentric' (one network "
                              "for every kitchen must observe the task)")
-        if self.restarts:
-            # A fresh network would throw away what the earlier phases learned.
-            raise ValueError(f"restarts: the sequential protocol never restarts a phase; got {self.restarts}, use 0")
+        if self.restarts and self.strategy != "distill":
+            # A fresh network would throw away what the earlier phases learned; only distillation's
+            # teachers, kept outside the network, can bring it back.
+            raise ValueError(f"restarts: only the distill strategy restarts a sequential phase; got {self.restarts} "
+                             f"with strategy {self.strategy!r}, use 0")
         if self.eval_target:
             # The online network is the one that carries on into the next phase and is scored.
             raise ValueError("eval_target: the sequential protocol judges the online network only")
@@ -430,6 +432,10 @@ SEQUENTIAL: dict[str, Any] = {"restarts": 0, "eval_target": False}
 """On top of `TUNED`, the command line's defaults for ``--protocol sequential``, which has no restarts
 and judges its online network only (`TrainConfig._check_sequential`)."""
 
+SEQUENTIAL_DISTILL: dict[str, Any] = {"restarts": TUNED["restarts"]}
+"""On top of `SEQUENTIAL`, the command line's defaults for ``--strategy distill``: its phases restart as
+per-kitchen ones do, since a fresh network gets the earlier kitchens back from their teachers."""
+
 MULTITASK: dict[str, Any] = {
     "hidden": (256, 256),
     "buffer_size": 50_000,
@@ -448,17 +454,20 @@ evaluations to happen than one kitchen does (seeds 0, 1 and 2 got there at round
 measured became exact."""
 
 
-def cli_values(protocol: str = "per-kitchen", *, paper: bool = False) -> dict[str, Any]:
+def cli_values(protocol: str = "per-kitchen", *, paper: bool = False, strategy: str | None = None) -> dict[str, Any]:
     """Return the field values ``kitchen-sim train --protocol PROTOCOL`` sets before its other flags.
 
     Args:
         protocol: One of `PROTOCOLS`.
         paper: ``--paper``: Algorithm 2's values instead of `TUNED` (and `MULTITASK` or `SEQUENTIAL`).
+        strategy: ``--strategy``, when given: ``distill`` adds `SEQUENTIAL_DISTILL`.
 
     Returns:
         ``protocol``, ``obs_mode`` and ``until_optimal`` (on), plus the tuned values unless ``paper``.
     """
     extra = {"multitask": MULTITASK, "sequential": SEQUENTIAL}.get(protocol, {})
+    if protocol == "sequential" and strategy == "distill":
+        extra = {**extra, **SEQUENTIAL_DISTILL}
     values = {} if paper else {**TUNED, **extra}
     obs_mode = "goal" if protocol in ("multitask", "sequential") else values.get("obs_mode", "paper")
     return {**values, "protocol": protocol, "obs_mode": obs_mode, "until_optimal": True}

@@ -116,6 +116,8 @@ class Trainer:
         phases: The kitchen indices each phase trains.
         phase: The phase being trained; ``len(phases)`` once all are done.
         round: Rounds (one episode of each of the phase's kitchens) this attempt has played.
+        phase_start: Sequential: the phase's kitchen's episodes before the phase (a repeated kitchen's
+            earlier phases), so that its episodes to optimal count this phase's attempts alone.
         t: Env steps this attempt's network has taken (its epsilon schedule).
         rows: Rows written to ``metrics.csv``.
         stopping: The phase's evaluation record and stopping rules.
@@ -141,6 +143,7 @@ class Trainer:
             self.phases = [[i] for _ in range(config.repeat) for i in range(config.inherited, len(self.names))]
         self.phase = 0
         self.round = 0
+        self.phase_start = 0
         self.t = 0
         self.rows = 0
         self.stopping = StoppingTracker(config)
@@ -295,6 +298,7 @@ class Trainer:
                 # The untrained network has given the baseline b; the phases start from the earlier run's.
                 adopt(self.learner, self.continual, optimal)
         self.rng = np.random.default_rng(seq)
+        self.phase_start = self.kitchens[self.phases[self.phase][0]].episodes
         self._new_buffer()
         # Each kitchen is explored from the start of the schedule: what the network knows of the
         # earlier kitchens says little about where this one's goal lies.
@@ -306,19 +310,25 @@ class Trainer:
         """Keep the phase's memory, score every kitchen, and save the network that carries on as the policy."""
         assert self.continual is not None and self.learner is not None and self.buffer is not None
         progress = self.kitchens[kitchen]
-        # The phase's own count: a kitchen trained again (repeat) goes on counting its episodes.
+        # The phase's own count, its restarted attempts included: a kitchen trained again (repeat)
+        # goes on counting its episodes.
         self.continual.to_optimal.append(None if progress.episodes_to_optimal is None else
-                                         progress.episodes_to_optimal - (progress.episodes - self.round))
+                                         progress.episodes_to_optimal - self.phase_start)
         self.continual.end_phase(kitchen, self.buffer, self.learner, [k.optimal_actions for k in self.kitchens])
         self._save_policy(list(range(len(self.names))), self.continual.rows[-1], "online")
 
     def _start_attempt(self, n_actions: int) -> None:
         """Start a fresh network, buffer and schedule, seeded from the run, the phase and the attempt."""
         group = self.phases[self.phase]
-        name = "multitask" if len(group) > 1 else self.names[group[0]]
         attempt = self.stopping.attempt
-        # A restart's attempt number joins the seed; the first attempt keeps the seed it always had.
-        entropy = [self.config.seed, zlib.crc32(name.encode())] + [attempt] * (attempt > 0)
+        if self.continual is not None:
+            # Only a sequential phase's restart comes here (distill alone has them): the earlier
+            # kitchens live on in their teachers.
+            entropy = [self.config.seed, zlib.crc32(b"sequential"), self.phase, attempt]
+        else:
+            name = "multitask" if len(group) > 1 else self.names[group[0]]
+            # A restart's attempt number joins the seed; the first attempt keeps the seed it always had.
+            entropy = [self.config.seed, zlib.crc32(name.encode())] + [attempt] * (attempt > 0)
         seq = np.random.SeedSequence(entropy)
         torch.manual_seed(int(seq.generate_state(1)[0]))
         self.rng = np.random.default_rng(seq)
@@ -448,6 +458,7 @@ class Trainer:
                 "rng": self.rng.bit_generator.state, "n_actions": self.learner.n_actions if self.learner else None}
         if self.continual is not None:
             meta["continual"] = self.continual.state_dict()
+            meta["phase_start"] = self.phase_start
         save_checkpoint(self.run_dir / STATE, state, meta)
         if self.report is not None:
             self.report(self.kitchens)
@@ -491,6 +502,10 @@ class Trainer:
                     self.bonus.load_state_dict({k: v.numpy() for k, v in state["bonus"].items()})
             if self.continual is not None:
                 self.continual.load_state_dict(meta["continual"], state.get("anchors", {}))
+                # A state saved before restarts were possible: the phase's one attempt has played `round`.
+                self.phase_start = meta.get("phase_start",
+                                            self.kitchens[self.phases[self.phase][0]].episodes - self.round
+                                            if self.phase < len(self.phases) else 0)
         except (KeyError, TypeError, ValueError, RuntimeError) as exc:
             raise CheckpointError(f"{path}: does not fit this run ({type(exc).__name__}: {exc})") from exc
         if self.continual is not None and (self.phase or self.config.inherited):

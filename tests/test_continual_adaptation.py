@@ -280,7 +280,7 @@ def test_a_run_that_cannot_be_continued_is_refused_with_one_line_and_nothing_wri
     (["--obs-mode", "egocentric"], "--obs-mode: "),
     (["--protocol", "per-kitchen"], "--from: continues a sequential run; drop --protocol per-kitchen"),
     (["--paper"], "--paper: an adaptation run takes its settings from RUN's config.json"),
-    (["--restarts", "1"], "--restarts: the sequential protocol never restarts"),
+    (["--restarts", "1"], "--restarts: only the distill strategy restarts"),
     (["--episodes", "0"], "--episodes: must be positive"),
     (["--out", "RUN/sub"], "lies in"),
     (["--out", "RUN"], "lies in"),

@@ -112,7 +112,7 @@ def test_a_distill_resume_refuses_a_memory_file_without_its_teacher(tmp_path, in
     (["--strategy", "replay"], "--strategy: only the sequential protocol has one"),
     (["--repeat", "2"], "--repeat: only the sequential protocol has one"),
     (["--protocol", "sequential", "--obs-mode", "paper"], "--obs-mode: the sequential protocol needs"),
-    (["--protocol", "sequential", "--restarts", "1"], "--restarts: the sequential protocol never restarts"),
+    (["--protocol", "sequential", "--restarts", "1"], "--restarts: only the distill strategy restarts"),
     (["--protocol", "sequential", "--repeat", "0"], "--repeat: must be positive"),
     (["--protocol", "sequential", "--memory-size", "0"], "--memory-size: must be positive"),
     (["--memory-size", "10"], "--memory-size: only the sequential protocol has one"),

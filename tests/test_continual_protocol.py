@@ -115,7 +115,7 @@ def test_strategies_train_differently_once_an_earlier_kitchen_has_a_memory(tmp_p
 
 @pytest.mark.parametrize("changes, match", [
     ({"obs_mode": "paper"}, "obs_mode: the sequential protocol needs"),
-    ({"restarts": 1}, "restarts: the sequential protocol never restarts"),
+    ({"restarts": 1}, "restarts: only the distill strategy restarts"),
     ({"eval_target": True}, "eval_target: the sequential protocol judges the online network"),
     ({"strategy": "agem", "fast_update": True}, "fast_update: the agem strategy works on autograd's gradients"),
     ({"strategy": "ewc", "fast_update": True}, "fast_update: the ewc strategy works on autograd's gradients"),
@@ -155,9 +155,44 @@ def test_the_sequential_fields_at_their_defaults_are_accepted_by_every_protocol(
     replace(SEQ, strategy="ewc", ewc_lambda=5.0, fisher_batches=2)
 
 
+# The command line's distill defaults on two close kitchens, each attempt restarted when not yet
+# solved after 3 of its 60 episodes.
+RESTARTING = TrainConfig(**{**cli_values("sequential", strategy="distill"), "kitchens": ("grab-apple", "coffee-on"),
+                            "strategy": "distill", "episodes": 60, "restarts": 1, "restart_unsolved": 0.05,
+                            "checkpoint_interval": 5})
+
+
+def test_a_restarted_distill_phase_gets_the_earlier_kitchen_back_from_its_teacher(tmp_path):
+    held, lost = tmp_path / "held", tmp_path / "lost"
+    doc = train(RESTARTING, held)
+    # A teacher too weak to matter: the restart's fresh network knows nothing of grab-apple.
+    train(replace(RESTARTING, distill_weight=1e-6), lost)
+    coffee = doc["training"][1]
+    assert coffee["name"] == "coffee-on" and coffee["restarts"] == 1
+    continual = json.loads((held / "continual.json").read_text())
+    assert continual["success"]["R"] == [[1.0, 0.0], [1.0, 1.0]]
+    assert json.loads((lost / "continual.json").read_text())["success"]["R"][1] == [0.0, 1.0]
+    # The phase's episodes to optimal count its first attempt's episodes too.
+    assert continual["episodes_to_optimal"] == [k["episodes_to_optimal"] for k in doc["training"]]
+    assert continual["episodes_to_optimal"][1] > 3
+
+
+def test_a_distill_run_interrupted_in_a_restarted_attempt_resumes_to_the_same_record(tmp_path, interrupting):
+    train(RESTARTING, tmp_path / "whole")
+    first_phase = json.loads((tmp_path / "whole" / "eval.json").read_text())["training"][0]["episodes"]
+    with interrupting(first_phase + 12), pytest.raises(KeyboardInterrupt):
+        train(RESTARTING, tmp_path / "cut")
+    resume(tmp_path / "cut")
+    for name in ("metrics.csv", "continual.json", "memories/grab-apple.npz", "memories/coffee-on.npz"):
+        assert (tmp_path / "cut" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
+
+
 def test_the_command_lines_sequential_defaults_have_no_restarts_and_the_old_digests_stay():
     values = cli_values("sequential")
     assert values["restarts"] == 0 and values["eval_target"] is False and values["obs_mode"] == "goal"
+    # Distillation alone restarts, as the per-kitchen defaults do.
+    assert cli_values("sequential", strategy="distill")["restarts"] == cli_values()["restarts"] == 2
+    assert cli_values("sequential", strategy="replay")["restarts"] == 0
     TrainConfig(**values)
     assert TrainConfig().digest() == "418302664bf079a2"
     old = TrainConfig().to_json()

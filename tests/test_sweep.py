@@ -55,6 +55,22 @@ def test_a_trial_is_the_config_kitchen_sim_train_builds():
     assert trial_id(trials(build_spec(seeds=[0], kitchens=["grab-apple"]))[0].config).endswith("-49be1864b749")
 
 
+def test_a_distill_trial_has_the_command_lines_distill_defaults_and_its_setting_names_the_strategy_alone():
+    from dataclasses import replace
+
+    from agent.cli import config_from_args
+
+    kitchens = "grab-apple,coffee-on"
+    (trial,) = trials(build_spec(seeds=[0], protocols=["sequential"], kitchens=[kitchens],
+                                 fields={"strategy": ["distill"]}))
+    args = build_parser().parse_args(["train", "--protocol", "sequential", "--kitchens", kitchens, "--seed", "0",
+                                      "--strategy", "distill"])
+    assert trial.config.digest() == config_from_args(args).digest() and trial.config.restarts == 2
+    # The strategy's own default restarts are no setting; turning them off is one.
+    assert setting(trial.config) == 'strategy="distill"'
+    assert setting(replace(trial.config, restarts=0)) == 'restarts=0 strategy="distill"'
+
+
 def test_grid_fields_multiply_and_name_the_setting(tmp_path):
     path = _toml(tmp_path, '[grid]\nseeds = "0-2"\nkitchens = ["grab-apple"]\nlr = [1e-3, 5e-4]\n'
                            'hidden = [[64, 64], [128, 128]]\n')

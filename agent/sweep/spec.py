@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
 
-from agent.config import PROTOCOLS, TrainConfig, cli_values
+from agent.config import ADDED_LATER, PROTOCOLS, TrainConfig, cli_values
 from agent.kitchens import parse_kitchens
 from kitchen_sim.core.errors import KitchenSimError
 from kitchen_sim.scenes import KITCHEN_NAMES, display_name
@@ -378,7 +378,8 @@ def trial_config(protocol: str, kitchens: tuple[str, ...], seed: int, values: di
         SweepSpecError: Naming the field whose value does not build a config.
     """
     try:
-        return TrainConfig(**{**cli_values(protocol), **values, "kitchens": kitchens, "seed": seed})
+        return TrainConfig(**{**cli_values(protocol, strategy=values.get("strategy")), **values, "kitchens": kitchens,
+                              "seed": seed})
     except (ValueError, TypeError) as exc:
         raise SweepSpecError(str(exc)) from None
 
@@ -408,7 +409,10 @@ def setting(config: TrainConfig) -> str:
     Returns:
         ``default``, or ``field=value`` pairs joined by spaces, sorted.
     """
-    base = TrainConfig(**{**cli_values(config.protocol), "kitchens": config.kitchens, "seed": config.seed}).to_json()
+    # A strategy's own defaults (`cli_values`) are no setting; the strategy is one.
+    base = TrainConfig(**{**cli_values(config.protocol, strategy=config.strategy), "strategy": config.strategy,
+                          "kitchens": config.kitchens, "seed": config.seed}).to_json()
+    base["strategy"] = ADDED_LATER["strategy"]
     doc = config.to_json()
     changed = [f"{k}={_short(v)}" for k, v in sorted(doc.items()) if k not in SET_BY_GRID and base[k] != v]
     return " ".join(changed) or "default"
