@@ -37,7 +37,7 @@ from kitchen_sim.episodes.run import RunPolicy
 from kitchen_sim.scenes import KITCHEN_NAMES, spec_path
 
 CONFIG_FLAGS = ("episodes", "seed", "obs_mode", "until_optimal", "patience", "plateau", "restarts", "train_start",
-                "strategy", "repeat", "memory_size", "ewc_lambda", "distill_weight")
+                "strategy", "repeat", "memory_size", "ewc_lambda", "distill_weight", "distill_consolidate")
 """The ``train`` flags that set a config field of the same name (a flag left out keeps the protocol's default)."""
 
 
@@ -65,6 +65,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--distill-weight", type=float, default=None,
                    help=f"sequential, --strategy distill: the distillation loss's weight "
                         f"(default {defaults.distill_weight:g})")
+    p.add_argument("--distill-consolidate", type=int, default=None, metavar="STEPS",
+                   help="sequential, --strategy distill: as a phase ends, at most this many steps of the "
+                        "distillation loss alone, until every teacher's greedy actions are the network's "
+                        f"(default {SEQUENTIAL_DISTILL['distill_consolidate']}; 0: none)")
     p.add_argument("--from", dest="adapt_from", metavar="RUN", default=None,
                    help="sequential: continue a finished sequential run's network and memories on --kitchens, new "
                         "ones, beside a from-scratch run of each (its other settings are RUN's unless given)")

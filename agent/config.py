@@ -36,16 +36,17 @@ MAX_EPISODES = 1_000_000
 ADDED_LATER: dict[str, Any] = {"fast_update": False, "count_bonus": 0.0, "dueling": False, "strategy": "finetune",
                                "repeat": 1, "memory_size": 1000, "probe_interval": 100,
                                "ewc_lambda": 100.0, "fisher_batches": 10, "distill_weight": 10.0,
-                               "distill_margin": 0.2,
+                               "distill_margin": 0.2, "distill_consolidate": 0,
                                "adapt_from": "", "inherited": 0}
 """Fields added after `TrainConfig.digest`'s scheme, each with the value a ``config.json`` written before
 it is read with. `digest` leaves a field out at that value, so the runs written before the field keep
 their digest and their checkpoints still load; any other value is hashed."""
 
 SEQUENTIAL_ONLY = ("strategy", "repeat", "memory_size", "probe_interval", "ewc_lambda", "fisher_batches",
-                   "distill_weight", "distill_margin", "adapt_from", "inherited")
+                   "distill_weight", "distill_margin", "distill_consolidate", "adapt_from", "inherited")
 """The sequential protocol's fields, which another protocol refuses at any value but their default."""
-STRATEGY_FIELDS = {"ewc": ("ewc_lambda", "fisher_batches"), "distill": ("distill_weight", "distill_margin")}
+STRATEGY_FIELDS = {"ewc": ("ewc_lambda", "fisher_batches"),
+                   "distill": ("distill_weight", "distill_margin", "distill_consolidate")}
 """The fields only one strategy has, which another strategy refuses at any value but their default."""
 
 
@@ -88,6 +89,11 @@ class TrainConfig:
     distill_margin: float = 0.2
     """Sequential protocol, ``distill``: how far above the rest each teacher's greedy action is held
     (`agent.learner.held_targets`; 0 and 0.2 tried)."""
+
+    distill_consolidate: int = 0
+    """Sequential protocol, ``distill``: as a phase ends, at most this many steps of the distillation
+    loss alone, on every finished kitchen's teacher and the new one's, until the network's greedy action
+    is each teacher's at every one of its observations (`agent.learner.DoubleDQN.hold`); 0: none."""
 
     adapt_from: str = ""
     """Sequential protocol, online adaptation (``docs/continual.md``): the finished sequential run whose
@@ -270,7 +276,7 @@ class TrainConfig:
         if self.episodes > MAX_EPISODES:
             raise ValueError(f"episodes: must be at most {MAX_EPISODES:,}, got {self.episodes:,}")
         for name in ("plateau", "plateau_lr_drops", "restarts", "step_cost", "count_bonus", "ewc_lambda",
-                     "distill_margin"):
+                     "distill_margin", "distill_consolidate"):
             if getattr(self, name) < 0:
                 raise ValueError(f"{name}: must not be negative, got {getattr(self, name)}")
         if not 0 <= self.restart_unsolved < 1:
@@ -432,9 +438,11 @@ SEQUENTIAL: dict[str, Any] = {"restarts": 0, "eval_target": False}
 """On top of `TUNED`, the command line's defaults for ``--protocol sequential``, which has no restarts
 and judges its online network only (`TrainConfig._check_sequential`)."""
 
-SEQUENTIAL_DISTILL: dict[str, Any] = {"restarts": TUNED["restarts"]}
+SEQUENTIAL_DISTILL: dict[str, Any] = {"restarts": TUNED["restarts"], "distill_consolidate": 1000}
 """On top of `SEQUENTIAL`, the command line's defaults for ``--strategy distill``: its phases restart as
-per-kitchen ones do, since a fresh network gets the earlier kitchens back from their teachers."""
+per-kitchen ones do, since a fresh network gets the earlier kitchens back from their teachers, and end
+by holding every teacher's greedy actions (at most 1,000 steps; the five kitchens took at most a few
+dozen)."""
 
 MULTITASK: dict[str, Any] = {
     "hidden": (256, 256),

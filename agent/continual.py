@@ -73,6 +73,8 @@ class ContinualRecord:
             `agent.adaptation_start.adopt` has run; None otherwise.
         to_optimal: Per finished phase, its episodes when its final streak of optimal evaluations
             began (None: its last evaluation was not optimal).
+        held: ``distill_consolidate``: per finished phase, the steps `DoubleDQN.hold` took as it ended
+            and whether every teacher's greedy actions agreed after them.
         rows: One list of `zero_shot_row` per finished phase, one per kitchen.
         memories: The finished kitchens' memories, by kitchen index.
         anchors: ``ewc``: the finished kitchens' anchors, by kitchen index.
@@ -88,6 +90,7 @@ class ContinualRecord:
         self.baseline: list[dict[str, Any]] | None = None
         self.before: list[dict[str, Any]] | None = None
         self.to_optimal: list[int | None] = []
+        self.held: list[dict[str, Any]] = []
         self.rows: list[list[dict[str, Any]]] = []
         self.memories: dict[int, Memory] = {}
         self.anchors: dict[int, Anchor] = {}
@@ -130,8 +133,7 @@ class ContinualRecord:
         teachers = [m.teacher for m in self.earlier(kitchen) if m.teacher is not None]
         if self.config.strategy != "distill" or not teachers:
             return None
-        return (torch.from_numpy(np.concatenate([t.obs for t in teachers])),
-                torch.from_numpy(np.concatenate([t.q for t in teachers])))
+        return _joined(teachers)
 
     def learn(self, learner: DoubleDQN, buffer: ReplayBuffer, phase: int, rng: np.random.Generator) -> None:
         """Take one update of a phase with the strategy's batches, probing it every ``probe_interval`` updates.
@@ -216,7 +218,15 @@ class ContinualRecord:
         obs = np.stack(observed)
         with torch.no_grad():
             q = learner.online(torch.from_numpy(obs)).numpy()
-        memory = Memory.from_buffer(buffer, self.config.memory_size, Teacher(obs, q))
+        teacher = Teacher(obs, q)
+        if self.config.distill_consolidate:
+            earlier = [m.teacher for m in self.earlier(kitchen) if m.teacher is not None]
+            steps, agreed = learner.hold(_joined([*earlier, teacher]), self.config.distill_consolidate)
+            self.held.append({"steps": steps, "held": agreed})
+            if steps:
+                # The network that carries on, and is scored, is the one that held.
+                row = self.score(learner.greedy, optimal)
+        memory = Memory.from_buffer(buffer, self.config.memory_size, teacher)
         memory.save(memory_path(self.run_dir, self.names[kitchen]), self.config.obs_mode)
         self.memories[kitchen] = memory
         if self.config.strategy == "ewc":
@@ -251,6 +261,8 @@ class ContinualRecord:
             doc["lost"] = {name: lost(self.names[:old], doc[name]["before"][:old], doc[name]["R"][-1][:old])
                            for name in SCORES}
         doc["episodes_to_optimal"] = self.to_optimal
+        if self.config.distill_consolidate:
+            doc["held"] = self.held
         probed, raised = (sum(counts[i] for counts in self.raised) for i in (0, 1))
         doc["loss_raised"] = {"probe_interval": self.config.probe_interval, "probed": probed, "raised": raised,
                               "fraction": raised / probed if probed else None,
@@ -262,7 +274,7 @@ class ContinualRecord:
     def state_dict(self) -> dict[str, Any]:
         """Return the baseline, the rows and the probe's counts, as JSON (the memories are in their files)."""
         return {"baseline": self.baseline, "before": self.before, "rows": self.rows, "to_optimal": self.to_optimal,
-                "updates": self.updates, "raised": self.raised}
+                "updates": self.updates, "raised": self.raised, "held": self.held}
 
     def anchor_state(self) -> dict[str, Any]:
         """Return the anchors as nested tensors for the resumable state, keyed by kitchen index."""
@@ -283,6 +295,7 @@ class ContinualRecord:
         # A state saved before these were kept: no adaptation run, and no record of earlier phases' streaks.
         self.before = state.get("before")
         self.to_optimal = state.get("to_optimal", [None] * len(self.rows))
+        self.held = state.get("held", [])
         self.anchors = {int(k): Anchor(list(a["params"]), list(a["fisher"])) for k, a in anchors.items()}
 
     def load_memories(self, phases_done: int, n_actions: int) -> None:
@@ -304,3 +317,9 @@ class ContinualRecord:
                 raise CheckpointError(f"{path}: no teacher arrays (teacher_obs, teacher_q), which the distill "
                                       "strategy needs")
             self.memories[k] = memory
+
+
+def _joined(teachers: list[Teacher]) -> tuple[torch.Tensor, torch.Tensor]:
+    """Return teachers' observations and Q-values, each stacked into one tensor, as `DoubleDQN.update` takes them."""
+    return (torch.from_numpy(np.concatenate([t.obs for t in teachers])),
+            torch.from_numpy(np.concatenate([t.q for t in teachers])))

@@ -248,6 +248,49 @@ class DoubleDQN:
                 target.lerp_(online, self.config.tau)
         return loss.detach()
 
+    def hold(self, teacher: tuple[torch.Tensor, torch.Tensor], max_steps: int) -> tuple[int, bool]:
+        """Step on the distillation loss alone until the greedy action is the teacher's at every observation.
+
+        The loss is `update`'s distillation term, stepped by a fresh Adam at ``lr``. The greedy action
+        agrees where the teacher's leads every other by more than half ``distill_margin``. Where it
+        agrees at every observation of a kitchen's greedy rollout from its fixed start, that rollout
+        plays again as it did. If not every one agrees within ``max_steps``, the network is put back
+        as it was.
+
+        Args:
+            teacher: ``(obs [M, D], q [M, A])``, as `update` takes it.
+            max_steps: The most steps to take.
+
+        Returns:
+            The steps taken, and whether every greedy action agreed after them (the network kept).
+        """
+        obs, q = teacher
+        targets = held_targets(q, self.config.distill_margin)
+        wanted = q.argmax(dim=1, keepdim=True)
+        before = {k: v.clone() for k, v in self.online.state_dict().items()}
+        # An Adam of its own: the run's carries the TD loss's second moments, which would shrink these
+        # steps to nothing, and it goes on as it was.
+        optimizer = torch.optim.Adam(self.online.parameters(), lr=self.config.lr)
+        steps = 0
+        while True:
+            values = self.online(obs)
+            # Half the margin clear of the runner-up: a bare lead could flip between this forward pass
+            # and acting's numpy one.
+            runner_up = values.scatter(1, wanted, float("-inf")).max(dim=1, keepdim=True).values
+            agreed = bool(torch.all(values.gather(1, wanted) - runner_up > self.config.distill_margin / 2))
+            if agreed or steps == max_steps:
+                break
+            optimizer.zero_grad()
+            (self.config.distill_weight * torch.mean((values - targets) ** 2)).backward()
+            optimizer.step()
+            steps += 1
+        if not agreed:
+            # What did not hold is undone: the network goes on as its phase left it.
+            with torch.no_grad():
+                for name, param in self.online.state_dict().items():
+                    param.copy_(before[name])
+        return steps, agreed
+
     def targets(self, batch: Batch) -> torch.Tensor:
         """Return a batch's Double-DQN targets ``[B]`` from the current networks, without gradient."""
         with torch.no_grad():

@@ -85,7 +85,7 @@ class Group:
 
 
 def groups(kitchens: Sequence[str], seeds: Sequence[int], reversed_seed: int, strategies: Sequence[str],
-           episodes: int | None) -> list[Group]:
+           episodes: int | None, *, multitask: bool = True) -> list[Group]:
     """Return the benchmark's sweeps: each strategy in order and reversed, then multitask.
 
     Args:
@@ -94,6 +94,7 @@ def groups(kitchens: Sequence[str], seeds: Sequence[int], reversed_seed: int, st
         reversed_seed: The one seed of the reversed sequence.
         strategies: Sequential strategies.
         episodes: Most episodes per phase (multitask: per kitchen), or None for the command line's.
+        multitask: Whether to include the multitask bound, which no strategy changes.
 
     Returns:
         The groups, in the report's order.
@@ -108,7 +109,8 @@ def groups(kitchens: Sequence[str], seeds: Sequence[int], reversed_seed: int, st
         out.append(Group(strategy, strategy, _spec("sequential", kitchens, seeds, fields)))
         out.append(Group(f"{strategy} reversed", f"{strategy}-reversed",
                          _spec("sequential", kitchens[::-1], [reversed_seed], fields)))
-    out.append(Group(MULTITASK, MULTITASK, _spec(MULTITASK, kitchens, seeds, budget)))
+    if multitask:
+        out.append(Group(MULTITASK, MULTITASK, _spec(MULTITASK, kitchens, seeds, budget)))
     if strategies:
         out.append(Group(FROM_SCRATCH, "from-scratch", build_spec(
             seeds=sorted({*seeds, reversed_seed}), protocols=["per-kitchen"], kitchens=[",".join(kitchens)],
@@ -298,8 +300,8 @@ def comparison(summaries: dict[str, dict[str, Any]], strategies: Sequence[str]) 
         while either side has no finished run.
     """
     ran = [s for s in strategies if summaries[s]["runs"]]
-    multitask = summaries[MULTITASK]
-    if not ran or not multitask["runs"]:
+    multitask = summaries.get(MULTITASK)
+    if not ran or not multitask or not multitask["runs"]:
         return None
     best = max(ran, key=lambda s: (summaries[s]["optimal"]["mean"], -summaries[s]["success"]["F"]["mean"]))
     mine, theirs = summaries[best]["optimal"]["mean"], multitask["optimal"]["mean"]
@@ -383,6 +385,8 @@ def main() -> None:
     p.add_argument("--jobs", type=int, default=2, help="runs at a time (the CPUs Ray gets)")
     p.add_argument("--out", default="runs/continual", help="the sweeps' root: OUT/GROUP/SELECTION/")
     p.add_argument("--report", action="store_true", help="train nothing: report the runs finished so far")
+    p.add_argument("--no-multitask", action="store_true",
+                   help="leave out the multitask bound (its runs do not depend on --strategies)")
     args = p.parse_args()
 
     def refuse(message: str) -> NoReturn:
@@ -403,7 +407,8 @@ def main() -> None:
     if len(kitchens) < 2:
         refuse(f"--kitchens: a sequence needs at least two kitchens, got {args.kitchens!r}")
     try:
-        chosen = groups(kitchens, parse_seeds(args.seeds, "--seeds"), args.reversed_seed, strategies, args.episodes)
+        chosen = groups(kitchens, parse_seeds(args.seeds, "--seeds"), args.reversed_seed, strategies, args.episodes,
+                        multitask=not args.no_multitask)
     except SweepSpecError as exc:
         refuse(str(exc))
     root = Path(args.out)

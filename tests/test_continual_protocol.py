@@ -163,15 +163,22 @@ RESTARTING = TrainConfig(**{**cli_values("sequential", strategy="distill"), "kit
 
 
 def test_a_restarted_distill_phase_gets_the_earlier_kitchen_back_from_its_teacher(tmp_path):
-    held, lost = tmp_path / "held", tmp_path / "lost"
-    doc = train(RESTARTING, held)
-    # A teacher too weak to matter: the restart's fresh network knows nothing of grab-apple.
-    train(replace(RESTARTING, distill_weight=1e-6), lost)
+    held, lost, restored = tmp_path / "held", tmp_path / "lost", tmp_path / "restored"
+    doc = train(replace(RESTARTING, distill_consolidate=0), held)
+    # A teacher too weak to matter: the restart's fresh network knows nothing of grab-apple...
+    weak = replace(RESTARTING, distill_weight=1e-6)
+    train(replace(weak, distill_consolidate=0), lost)
+    # ...until the phase ends by holding every teacher's greedy actions.
+    train(weak, restored)
     coffee = doc["training"][1]
     assert coffee["name"] == "coffee-on" and coffee["restarts"] == 1
     continual = json.loads((held / "continual.json").read_text())
-    assert continual["success"]["R"] == [[1.0, 0.0], [1.0, 1.0]]
+    assert continual["success"]["R"] == [[1.0, 0.0], [1.0, 1.0]] and "held" not in continual
     assert json.loads((lost / "continual.json").read_text())["success"]["R"][1] == [0.0, 1.0]
+    back = json.loads((restored / "continual.json").read_text())
+    assert back["success"]["R"][1] == [1.0, 1.0]
+    assert all(h["held"] for h in back["held"]) and len(back["held"]) == 2
+    assert 0 < back["held"][1]["steps"] <= RESTARTING.distill_consolidate
     # The phase's episodes to optimal count its first attempt's episodes too.
     assert continual["episodes_to_optimal"] == [k["episodes_to_optimal"] for k in doc["training"]]
     assert continual["episodes_to_optimal"][1] > 3
@@ -193,6 +200,8 @@ def test_the_command_lines_sequential_defaults_have_no_restarts_and_the_old_dige
     # Distillation alone restarts, as the per-kitchen defaults do.
     assert cli_values("sequential", strategy="distill")["restarts"] == cli_values()["restarts"] == 2
     assert cli_values("sequential", strategy="replay")["restarts"] == 0
+    assert cli_values("sequential", strategy="distill")["distill_consolidate"] == 1000
+    assert "distill_consolidate" not in cli_values("sequential", strategy="ewc")
     TrainConfig(**values)
     assert TrainConfig().digest() == "418302664bf079a2"
     old = TrainConfig().to_json()

@@ -295,3 +295,42 @@ def test_distill_samples_the_buffer_alone_and_holds_every_other_finished_kitchen
         other = ContinualRecord(dataclasses.replace(record.config, strategy=strategy, distill_weight=10.0), "unused")
         other.memories = record.memories
         assert other.teacher(3) is None
+
+
+def _lead(learner: DoubleDQN, obs: torch.Tensor, wanted: torch.Tensor) -> torch.Tensor:
+    """Each row's Q-value of its wanted action minus the best other action's."""
+    with torch.no_grad():
+        values = learner.online(obs)
+    others = values.scatter(1, wanted[:, None], float("-inf")).max(dim=1).values
+    return values.gather(1, wanted[:, None])[:, 0] - others
+
+
+def test_hold_steps_until_every_teacher_action_leads_by_half_the_margin_and_leaves_the_runs_adam_be():
+    torch.manual_seed(0)
+    learner, teacher = DoubleDQN(OBS, 3, _distilling()), DoubleDQN(OBS, 3, _distilling())
+    obs = torch.tensor(np.random.default_rng(3).normal(size=(6, OBS)), dtype=torch.float32)
+    with torch.no_grad():
+        q = teacher.online(obs)
+    wanted = q.argmax(dim=1)
+    learner.update(_buffer(1.0).sample(16, np.random.default_rng(0)))  # the run's Adam has moments
+    assert not torch.all(_lead(learner, obs, wanted) > 0.1)  # the two networks disagree somewhere
+    adam = copy.deepcopy(learner.optimizer.state_dict()["state"])
+    steps, agreed = learner.hold((obs, q), 500)
+    assert agreed and 0 < steps < 500
+    assert torch.all(_lead(learner, obs, wanted) > 0.1)
+    assert [learner.greedy(row.numpy()) for row in obs] == wanted.tolist()
+    after = learner.optimizer.state_dict()["state"]
+    assert adam and all(torch.equal(after[i][k], v) for i, moments in adam.items() for k, v in moments.items())
+    # Already agreeing: no step.
+    assert learner.hold((obs, q), 500) == (0, True)
+
+
+def test_hold_puts_the_network_back_when_it_cannot_agree_in_its_steps():
+    torch.manual_seed(0)
+    learner = DoubleDQN(OBS, 3, _distilling())
+    # One observation, twice, with two different greedy actions: no network agrees with both.
+    obs = torch.ones(2, OBS)
+    q = torch.tensor([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    start = copy.deepcopy(learner.online.state_dict())
+    assert learner.hold((obs, q), 50) == (50, False)
+    assert all(torch.equal(v, start[k]) for k, v in learner.online.state_dict().items())
