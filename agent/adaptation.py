@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from agent.config import ADDED_LATER, SEQUENTIAL_ONLY, STRATEGY_FIELDS, TrainConfig
+from agent.config import ADDED_LATER, SEQUENTIAL_DISTILL, SEQUENTIAL_ONLY, STRATEGY_FIELDS, TrainConfig, cli_values
 from agent.continual_metrics import episode_transfer
 from agent.rundir import CONTINUAL, EVAL, FROM_SCRATCH, episodes_to_optimal, kitchen_names, read_config
 from kitchen_sim.core.errors import CheckpointError
@@ -67,7 +67,8 @@ def adaptation_config(run_dir: str | os.PathLike[str], kitchens: Sequence[str], 
 
     Every setting is RUN's but the kitchens (RUN's, then the new ones), ``adapt_from`` and
     ``inherited``, ``extra`` (RUN's notes are RUN's) and the ``overrides``. A strategy other than
-    RUN's drops RUN's value of the fields only RUN's strategy has.
+    RUN's drops RUN's value of the fields only RUN's strategy has, and takes the command line's
+    values of the fields it sets by strategy (`SEQUENTIAL_DISTILL`: distill's restarts).
 
     Args:
         run_dir: RUN, a finished sequential run.
@@ -91,8 +92,12 @@ def adaptation_config(run_dir: str | os.PathLike[str], kitchens: Sequence[str], 
         raise ValueError(f"obs_mode: {run_dir}'s network observes {source.obs_mode!r}, which it cannot change (got "
                          f"{overrides['obs_mode']!r})")
     values = source.to_json()
-    if overrides.get("strategy", source.strategy) != source.strategy:
+    strategy = overrides.get("strategy", source.strategy)
+    if strategy != source.strategy:
         values.update({name: ADDED_LATER[name] for name in STRATEGY_FIELDS.get(source.strategy, ())})
+        # The settings the command line sets by strategy (distill's restarts) take the new one's values.
+        line = cli_values("sequential", strategy=strategy)
+        values.update({name: line.get(name, ADDED_LATER.get(name)) for name in SEQUENTIAL_DISTILL})
     values.update(overrides)
     values.update(kitchens=[*source.kitchens, *kitchens], adapt_from=str(Path(run_dir).resolve()),
                   inherited=len(source.kitchens), extra={})

@@ -325,6 +325,13 @@ def test_adaptation_config_takes_runs_settings_and_the_flags_given(tmp_path, mon
     assert (config.max_steps, config.buffer_size, config.memory_size) == (20, 500, 30)
     same = adaptation_config("run", ("lights-off",), {"obs_mode": "goal"})
     assert (same.strategy, same.ewc_lambda) == ("ewc", 5.0)
+    # distill's command-line restarts and holding come with it, and go with it.
+    distill = adaptation_config("run", ("lights-off",), {"strategy": "distill"})
+    assert (distill.restarts, distill.distill_consolidate) == (2, 1000)
+    (run / "config.json").write_text(json.dumps(distill.to_json() | {"kitchens": list(OLD), "inherited": 0,
+                                                                      "adapt_from": ""}))
+    back = adaptation_config("run", ("lights-off",), {"strategy": "replay"})
+    assert (back.restarts, back.distill_consolidate, back.distill_weight) == (0, 0, 10.0)
     scratch = [(c.protocol, c.kitchens, c.seed, c.episodes, c.strategy, c.inherited, d.relative_to(tmp_path))
                for c, d in scratch_runs(config, tmp_path / "out")]
     assert scratch == [("per-kitchen", ("lights-off",), 7, 9, "finetune", 0, Path("out/from-scratch/lights-off")),
