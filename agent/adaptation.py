@@ -24,7 +24,15 @@ from typing import Any
 
 from agent.config import ADDED_LATER, SEQUENTIAL_DISTILL, SEQUENTIAL_ONLY, STRATEGY_FIELDS, TrainConfig, cli_values
 from agent.continual_metrics import episode_transfer
-from agent.rundir import CONTINUAL, EVAL, FROM_SCRATCH, episodes_to_optimal, kitchen_names, read_config
+from agent.rundir import (
+    CONTINUAL,
+    EVAL,
+    FROM_SCRATCH,
+    budget_episodes,
+    episodes_to_optimal,
+    kitchen_names,
+    read_config,
+)
 from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.core.files import write_text_atomically
 from kitchen_sim.scenes import display_name
@@ -177,7 +185,8 @@ def forward_transfer(config: TrainConfig, run_dir: str | os.PathLike[str]) -> di
         CheckpointError: If ``continual.json`` or a from-scratch run's ``eval.json`` is missing or malformed.
     """
     run_dir = Path(run_dir)
-    budget = config.episodes
+    # A from-scratch run has the same episodes and restarts, so the same most episodes.
+    budget = budget_episodes(config)
     rows = []
     try:
         # The first pass trains each new kitchen in the config's order, one phase each.

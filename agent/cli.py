@@ -97,7 +97,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--restarts", type=int, default=None,
                    help="fresh networks a kitchen may start after a plateau above the optimum, keeping the best "
                         f"policy (default {TUNED['restarts']}, multitask {MULTITASK['restarts']}, sequential 0 but "
-                        f"--strategy distill {SEQUENTIAL_DISTILL['restarts']}; --paper: 0)")
+                        f"--strategy distill {SEQUENTIAL_DISTILL['restarts']}, whose last attempt's network carries "
+                        "on; --paper: 0)")
     p.add_argument("--out", default=None, help="run directory to create (default runs/<protocol>-seed<S>-<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", default=None, help="continue an interrupted run from its checkpoint")
     p.add_argument("--no-progress", action="store_true", help="hide the progress bar")

@@ -435,8 +435,9 @@ Each deviation, its reason and the measurements behind it are in ``docs/learner.
 ``kitchen-sim train --paper`` trains with Algorithm 2 unchanged."""
 
 SEQUENTIAL: dict[str, Any] = {"restarts": 0, "eval_target": False}
-"""On top of `TUNED`, the command line's defaults for ``--protocol sequential``, which has no restarts
-and judges its online network only (`TrainConfig._check_sequential`)."""
+"""On top of `TUNED`, the command line's defaults for ``--protocol sequential``: no restarts (only
+``distill`` may have them, `SEQUENTIAL_DISTILL`), and its online network judged alone
+(`TrainConfig._check_sequential`)."""
 
 SEQUENTIAL_DISTILL: dict[str, Any] = {"restarts": TUNED["restarts"], "distill_consolidate": 1000}
 """On top of `SEQUENTIAL`, the command line's defaults for ``--strategy distill``: its phases restart as

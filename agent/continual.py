@@ -223,7 +223,7 @@ class ContinualRecord:
             earlier = [m.teacher for m in self.earlier(kitchen) if m.teacher is not None]
             steps, agreed = learner.hold(_joined([*earlier, teacher]), self.config.distill_consolidate)
             self.held.append({"steps": steps, "held": agreed})
-            if steps:
+            if agreed and steps:
                 # The network that carries on, and is scored, is the one that held.
                 row = self.score(learner.greedy, optimal)
         memory = Memory.from_buffer(buffer, self.config.memory_size, teacher)

@@ -78,16 +78,20 @@ def lost(names: Sequence[str], before: Sequence[float], after: Sequence[float]) 
     return {"kitchens": drops, "mean": sum(drops.values()) / len(drops)}
 
 
-def episode_transfer(adapted: int | None, scratch: int | None, budget: int) -> float:
+def episode_transfer(adapted: int | None, scratch: int | None, budget: int, scratch_budget: int | None = None
+                     ) -> float:
     """Return forward transfer FT in episodes to optimal: 1 − adapted / from scratch.
 
     Args:
         adapted: Episodes the kitchen's phase took to become optimal with 0 fails; None: never.
         scratch: Episodes its from-scratch run took; None: never.
-        budget: The episode budget, charged to a side that never became optimal (as a sweep charges it).
+        budget: The phase's most episodes (`agent.rundir.budget_episodes`), charged when it never became
+            optimal (as a sweep charges it).
+        scratch_budget: The from-scratch run's, charged likewise; None: ``budget``.
 
     Returns:
         0 when both took as many episodes, up to 1 when the phase needed fewer, below 0 when it needed more.
     """
-    charged = [budget if e is None else e for e in (adapted, scratch)]
+    budgets = (budget, budget if scratch_budget is None else scratch_budget)
+    charged = [b if e is None else e for e, b in zip((adapted, scratch), budgets, strict=True)]
     return 1 - charged[0] / charged[1]

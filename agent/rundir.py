@@ -106,3 +106,8 @@ def episodes_to_optimal(row: dict[str, Any], training: dict[str, Any]) -> int | 
     if not row_is_optimal(row):
         return None
     return training["episodes"] if training["episodes_to_optimal"] is None else training["episodes_to_optimal"]
+
+
+def budget_episodes(config: TrainConfig) -> int:
+    """Return what a kitchen not optimal is charged: ``episodes x (1 + restarts)``, its most episodes."""
+    return config.episodes * (1 + (config.restarts if config.until_optimal else 0))

@@ -49,7 +49,7 @@ from agent.adaptation import scratch_config
 from agent.config import STRATEGIES
 from agent.continual_metrics import episode_transfer
 from agent.kitchens import parse_kitchens
-from agent.rundir import CONTINUAL, EVAL, episodes_to_optimal, read_config, row_is_optimal
+from agent.rundir import CONTINUAL, EVAL, budget_episodes, episodes_to_optimal, read_config, row_is_optimal
 from agent.sweep.spec import SweepSpec, SweepSpecError, build_spec, parse_seeds, trial_config, trials
 from agent.sweep.summary import TRIALS, read_trials
 from agent.sweep.trial import run_metrics
@@ -190,9 +190,10 @@ def run_scores(trial_dir: Path, records: list[dict[str, Any]]) -> dict[str, Any]
         return {**run, **{s: {m: doc[s][m] for m in METRICS} for s in SCORES if s in doc},
                 "optimal": _mean([row_is_optimal(r) for r in final]),
                 "loss_raised": doc["loss_raised"]["fraction"], "to_optimal": to_optimal,
-                "budget": config.episodes}
+                "budget": budget_episodes(config)}
     clean = [r["success"] and r["fails"] == 0 for r in records]
     return {**run, "to_optimal": [(r["kitchen"], r["episodes_to_optimal"]) for r in records],
+            "budget": budget_episodes(config),
             "success": {"P": _mean(clean)},
             "optimal_ratio": {"P": _mean([r["optimal_actions"] / r["actions"] if ok else 0.0
                                           for r, ok in zip(records, clean, strict=True)])},
@@ -225,18 +226,19 @@ def add_forward_transfer(runs: list[dict[str, Any]], scratch: list[dict[str, Any
 
     FT of a run is the mean, over its phases after the first, of `episode_transfer`: 1 − the phase's
     episodes to optimal (when its kitchen's rollout at the phase's end is optimal with 0 fails) over
-    the from-scratch run's, either charged the run's episode budget when never optimal. A run whose
-    seed lacks a from-scratch run of one of its kitchens gets none.
+    the from-scratch run's, each charged its own most episodes (`budget_episodes`) when never
+    optimal. A run whose seed lacks a from-scratch run of one of its kitchens gets none.
 
     Args:
         runs: `run_scores` of a sequential group's runs, given ``FT`` in place.
         scratch: `run_scores` of the from-scratch group's runs (one kitchen each).
     """
-    by = {(r["to_optimal"][0][0], r["seed"]): r["to_optimal"][0][1] for r in scratch}
+    by = {(r["to_optimal"][0][0], r["seed"]): (r["to_optimal"][0][1], r["budget"]) for r in scratch}
     for run in runs:
         later = run["to_optimal"][1:]
         if all((name, run["seed"]) in by for name, _ in later):
-            run["FT"] = _mean([episode_transfer(e, by[name, run["seed"]], run["budget"]) for name, e in later])
+            run["FT"] = _mean([episode_transfer(e, by[name, run["seed"]][0], run["budget"], by[name, run["seed"]][1])
+                               for name, e in later])
 
 
 def bootstrap_interval(values: Sequence[float]) -> dict[str, float]:

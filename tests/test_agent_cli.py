@@ -133,5 +133,8 @@ def test_cli_defaults_are_the_tuned_settings_and_paper_flag_restores_algorithm_2
     assert all(getattr(paper, k) == getattr(base, k) for k in TUNED)
     assert config_from_args(parser.parse_args(["train", "--obs-mode", "paper"])).obs_mode == "paper"
     multitask = config_from_args(parser.parse_args(["train", "--protocol", "multitask"]))
+    distill = config_from_args(parser.parse_args(["train", "--protocol", "sequential", "--strategy", "distill",
+                                                  "--distill-consolidate", "7"]))
+    assert (distill.restarts, distill.distill_consolidate) == (2, 7)
     assert all(getattr(multitask, k) == v for k, v in {**TUNED, **MULTITASK}.items())
     assert multitask.obs_mode == "goal" and tuned.hidden == base.hidden != multitask.hidden

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -373,3 +374,9 @@ def test_forward_transfer_charges_the_budget_to_a_run_never_optimal(tmp_path):
         ("fridge-apple", 30, None, "from-scratch/fridge-apple")]
     assert [r["FT"] for r in doc["kitchens"]] == pytest.approx([1 - 12 / 40, 1 - 50 / 25, 1 - 30 / 50])
     assert doc["mean"] == pytest.approx((0.7 - 1.0 + 0.4) / 3)
+    # With restarts a phase may take episodes x (1 + restarts): one never optimal is charged all of them.
+    restarting = replace(config, strategy="distill", ewc_lambda=100.0, fisher_batches=10, until_optimal=True,
+                         restarts=2)
+    again = forward_transfer(restarting, tmp_path)
+    assert again["budget"] == 150
+    assert [r["FT"] for r in again["kitchens"]] == pytest.approx([1 - 12 / 40, 1 - 150 / 25, 1 - 30 / 150])

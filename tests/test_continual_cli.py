@@ -122,6 +122,10 @@ def test_a_distill_resume_refuses_a_memory_file_without_its_teacher(tmp_path, in
     (["--protocol", "sequential", "--strategy", "distill", "--distill-weight", "-1"],
      "--distill-weight: must be positive"),
     (["--distill-weight", "5"], "--distill-weight: only the sequential protocol has one"),
+    (["--protocol", "sequential", "--distill-consolidate", "5"], "--distill-consolidate: only the distill strategy"),
+    (["--protocol", "sequential", "--strategy", "distill", "--distill-consolidate", "-1"],
+     "--distill-consolidate: must not be negative"),
+    (["--distill-consolidate", "5"], "--distill-consolidate: only the sequential protocol has one"),
     (["--protocol", "sequential", "--kitchens", "grab-apple"],
      "--kitchens: the sequential protocol needs at least two kitchens"),
 ])

@@ -170,8 +170,7 @@ def test_a_restarted_distill_phase_gets_the_earlier_kitchen_back_from_its_teache
     train(replace(weak, distill_consolidate=0), lost)
     # ...until the phase ends by holding every teacher's greedy actions.
     train(weak, restored)
-    coffee = doc["training"][1]
-    assert coffee["name"] == "coffee-on" and coffee["restarts"] == 1
+    assert [(k["name"], k["restarts"]) for k in doc["training"]] == [("grab-apple", 1), ("coffee-on", 1)]
     continual = json.loads((held / "continual.json").read_text())
     assert continual["success"]["R"] == [[1.0, 0.0], [1.0, 1.0]] and "held" not in continual
     assert json.loads((lost / "continual.json").read_text())["success"]["R"][1] == [0.0, 1.0]
@@ -185,8 +184,10 @@ def test_a_restarted_distill_phase_gets_the_earlier_kitchen_back_from_its_teache
 
 
 def test_a_distill_run_interrupted_in_a_restarted_attempt_resumes_to_the_same_record(tmp_path, interrupting):
-    train(RESTARTING, tmp_path / "whole")
-    first_phase = json.loads((tmp_path / "whole" / "eval.json").read_text())["training"][0]["episodes"]
+    doc = train(RESTARTING, tmp_path / "whole")
+    first_phase = doc["training"][0]["episodes"]
+    # coffee-on restarts after its third episode: the cut falls in its second attempt, after a checkpoint.
+    assert doc["training"][1]["restarts"] == 1 and doc["training"][1]["episodes"] > 12
     with interrupting(first_phase + 12), pytest.raises(KeyboardInterrupt):
         train(RESTARTING, tmp_path / "cut")
     resume(tmp_path / "cut")

@@ -20,7 +20,16 @@ from pathlib import Path
 from typing import Any
 
 from agent.config import TrainConfig
-from agent.rundir import CONFIG, EVAL, METRICS, episodes_to_optimal, kitchen_names, read_config, row_is_optimal
+from agent.rundir import (
+    CONFIG,
+    EVAL,
+    METRICS,
+    budget_episodes,
+    episodes_to_optimal,
+    kitchen_names,
+    read_config,
+    row_is_optimal,
+)
 from agent.stopping import KitchenProgress
 from kitchen_sim.core.errors import CheckpointError
 from kitchen_sim.core.files import write_text_atomically
@@ -189,11 +198,6 @@ def run_metrics(config: TrainConfig, records: list[dict[str, Any]]) -> dict[str,
             "env_steps_to_optimal": sum(r["env_steps_to_optimal"] for r in optimal)
             + missing * budget * config.max_steps,
             "wall_clock_s": round(clock, 3), "wall_clock_to_optimal": round(clock + missing * PENALTY_S, 3)}
-
-
-def budget_episodes(config: TrainConfig) -> int:
-    """Return what a kitchen not optimal is charged: ``episodes x (1 + restarts)``, its most episodes."""
-    return config.episodes * (1 + (config.restarts if config.until_optimal else 0))
 
 
 def progress_metrics(config: TrainConfig, trial_dir: Path, kitchens: list[KitchenProgress]) -> dict[str, Any]:
