@@ -27,6 +27,12 @@ from agent.targets import double_dqn_target, td_loss
 FUSED_ADAM = torch.__version__ >= (2, 4)
 """Whether torch has Adam's fused CPU kernel (torch 2.4 added it; the project allows 2.2)."""
 
+HOLD_LEAD = 1e-3
+"""How far `DoubleDQN.hold` wants a teacher's greedy action above the rest: a bare lead could flip
+between torch's forward pass and acting's numpy one (their float32 sums differ by about 1e-6 here).
+Half ``distill_margin`` (0.1) was tried: on the five kitchens, seed 4, two open-fridge rows 0.25
+apart in L1 with different greedy actions never got that far apart in 20,000 steps."""
+
 
 def held_targets(q: torch.Tensor, margin: float) -> torch.Tensor:
     """Return a teacher's Q-values with each row's greedy action lifted to at least ``margin`` above the rest.
@@ -252,7 +258,7 @@ class DoubleDQN:
         """Step on the distillation loss alone until the greedy action is the teacher's at every observation.
 
         The loss is `update`'s distillation term, stepped by a fresh Adam at ``lr``. The greedy action
-        agrees where the teacher's leads every other by more than half ``distill_margin``. Where it
+        agrees where the teacher's leads every other by more than `HOLD_LEAD`. Where it
         agrees at every observation of a kitchen's greedy rollout from its fixed start, that rollout
         plays again as it did. If not every one agrees within ``max_steps``, the network is put back
         as it was.
@@ -274,10 +280,8 @@ class DoubleDQN:
         steps = 0
         while True:
             values = self.online(obs)
-            # Half the margin clear of the runner-up: a bare lead could flip between this forward pass
-            # and acting's numpy one.
             runner_up = values.scatter(1, wanted, float("-inf")).max(dim=1, keepdim=True).values
-            agreed = bool(torch.all(values.gather(1, wanted) - runner_up > self.config.distill_margin / 2))
+            agreed = bool(torch.all(values.gather(1, wanted) - runner_up > HOLD_LEAD))
             if agreed or steps == max_steps:
                 break
             optimizer.zero_grad()

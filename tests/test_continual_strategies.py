@@ -9,7 +9,7 @@ import torch
 
 from agent.agem import project
 from agent.config import TrainConfig
-from agent.learner import DoubleDQN, held_targets
+from agent.learner import HOLD_LEAD, DoubleDQN, held_targets
 from agent.memories import Memory
 from agent.replay_buffer import Batch, ReplayBuffer
 from agent.replay_mixing import memory_batch, mixed_batch, split_evenly
@@ -305,7 +305,7 @@ def _lead(learner: DoubleDQN, obs: torch.Tensor, wanted: torch.Tensor) -> torch.
     return values.gather(1, wanted[:, None])[:, 0] - others
 
 
-def test_hold_steps_until_every_teacher_action_leads_by_half_the_margin_and_leaves_the_runs_adam_be():
+def test_hold_steps_until_every_teacher_action_leads_and_leaves_the_runs_adam_be():
     torch.manual_seed(0)
     learner, teacher = DoubleDQN(OBS, 3, _distilling()), DoubleDQN(OBS, 3, _distilling())
     obs = torch.tensor(np.random.default_rng(3).normal(size=(6, OBS)), dtype=torch.float32)
@@ -313,11 +313,11 @@ def test_hold_steps_until_every_teacher_action_leads_by_half_the_margin_and_leav
         q = teacher.online(obs)
     wanted = q.argmax(dim=1)
     learner.update(_buffer(1.0).sample(16, np.random.default_rng(0)))  # the run's Adam has moments
-    assert not torch.all(_lead(learner, obs, wanted) > 0.1)  # the two networks disagree somewhere
+    assert not torch.all(_lead(learner, obs, wanted) > HOLD_LEAD)  # the two networks disagree somewhere
     adam = copy.deepcopy(learner.optimizer.state_dict()["state"])
     steps, agreed = learner.hold((obs, q), 500)
     assert agreed and 0 < steps < 500
-    assert torch.all(_lead(learner, obs, wanted) > 0.1)
+    assert torch.all(_lead(learner, obs, wanted) > HOLD_LEAD)
     assert [learner.greedy(row.numpy()) for row in obs] == wanted.tolist()
     after = learner.optimizer.state_dict()["state"]
     assert adam and all(torch.equal(after[i][k], v) for i, moments in adam.items() for k, v in moments.items())
