@@ -439,11 +439,11 @@ SEQUENTIAL: dict[str, Any] = {"restarts": 0, "eval_target": False}
 ``distill`` may have them, `SEQUENTIAL_DISTILL`), and its online network judged alone
 (`TrainConfig._check_sequential`)."""
 
-SEQUENTIAL_DISTILL: dict[str, Any] = {"restarts": TUNED["restarts"], "distill_consolidate": 1000}
+SEQUENTIAL_DISTILL: dict[str, Any] = {"restarts": TUNED["restarts"], "distill_consolidate": 5000}
 """On top of `SEQUENTIAL`, the command line's defaults for ``--strategy distill``: its phases restart as
 per-kitchen ones do, since a fresh network gets the earlier kitchens back from their teachers, and end
-by holding every teacher's greedy actions (at most 1,000 steps; the five kitchens took at most a few
-dozen)."""
+by holding every teacher's greedy actions (at most 5,000 steps, a few seconds; a benchmark network
+that the distillation loss alone held in 10,175 steps held in 606 with the hinge)."""
 
 MULTITASK: dict[str, Any] = {
     "hidden": (256, 256),

@@ -257,8 +257,10 @@ class DoubleDQN:
     def hold(self, teacher: tuple[torch.Tensor, torch.Tensor], max_steps: int) -> tuple[int, bool]:
         """Step on the distillation loss alone until the greedy action is the teacher's at every observation.
 
-        The loss is `update`'s distillation term, stepped by a fresh Adam at ``lr``. The greedy action
-        agrees where the teacher's leads every other by more than `HOLD_LEAD`. Where it
+        The loss is `update`'s distillation term plus, weighted alike, the mean hinge
+        max(0, ``distill_margin`` − lead) on each row's lead of the teacher's greedy action over the
+        rest, stepped by a fresh Adam at ``lr``. The greedy action agrees where that lead is more than
+        `HOLD_LEAD`. Where it
         agrees at every observation of a kitchen's greedy rollout from its fixed start, that rollout
         plays again as it did. If not every one agrees within ``max_steps``, the network is put back
         as it was.
@@ -273,6 +275,8 @@ class DoubleDQN:
         obs, q = teacher
         targets = held_targets(q, self.config.distill_margin)
         wanted = q.argmax(dim=1, keepdim=True)
+        # The hinge's aim stays clear of HOLD_LEAD even with no margin.
+        lead_aim = max(self.config.distill_margin, 2 * HOLD_LEAD)
         before = {k: v.clone() for k, v in self.online.state_dict().items()}
         # An Adam of its own: the run's carries the TD loss's second moments, which would shrink these
         # steps to nothing, and it goes on as it was.
@@ -281,11 +285,13 @@ class DoubleDQN:
         while True:
             values = self.online(obs)
             runner_up = values.scatter(1, wanted, float("-inf")).max(dim=1, keepdim=True).values
-            agreed = bool(torch.all(values.gather(1, wanted) - runner_up > HOLD_LEAD))
+            lead = values.gather(1, wanted) - runner_up
+            agreed = bool(torch.all(lead > HOLD_LEAD))
             if agreed or steps == max_steps:
                 break
             optimizer.zero_grad()
-            (self.config.distill_weight * torch.mean((values - targets) ** 2)).backward()
+            fit = torch.mean((values - targets) ** 2) + torch.mean(torch.relu(lead_aim - lead))
+            (self.config.distill_weight * fit).backward()
             optimizer.step()
             steps += 1
         if not agreed:

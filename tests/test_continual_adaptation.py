@@ -328,7 +328,7 @@ def test_adaptation_config_takes_runs_settings_and_the_flags_given(tmp_path, mon
     assert (same.strategy, same.ewc_lambda) == ("ewc", 5.0)
     # distill's command-line restarts and holding come with it, and go with it.
     distill = adaptation_config("run", ("lights-off",), {"strategy": "distill"})
-    assert (distill.restarts, distill.distill_consolidate) == (2, 1000)
+    assert (distill.restarts, distill.distill_consolidate) == (2, 5000)
     (run / "config.json").write_text(json.dumps(distill.to_json() | {"kitchens": list(OLD), "inherited": 0,
                                                                       "adapt_from": ""}))
     back = adaptation_config("run", ("lights-off",), {"strategy": "replay"})

@@ -201,7 +201,7 @@ def test_the_command_lines_sequential_defaults_have_no_restarts_and_the_old_dige
     # Distillation alone restarts, as the per-kitchen defaults do.
     assert cli_values("sequential", strategy="distill")["restarts"] == cli_values()["restarts"] == 2
     assert cli_values("sequential", strategy="replay")["restarts"] == 0
-    assert cli_values("sequential", strategy="distill")["distill_consolidate"] == 1000
+    assert cli_values("sequential", strategy="distill")["distill_consolidate"] == 5000
     assert "distill_consolidate" not in cli_values("sequential", strategy="ewc")
     TrainConfig(**values)
     assert TrainConfig().digest() == "418302664bf079a2"
