@@ -130,10 +130,14 @@ class ContinualRecord:
 
     def teacher(self, kitchen: int) -> tuple[torch.Tensor, torch.Tensor] | None:
         """``distill``: every other finished kitchen's `Teacher`, joined; None for other strategies or before one."""
-        teachers = [m.teacher for m in self.earlier(kitchen) if m.teacher is not None]
+        teachers = self._teachers(kitchen)
         if self.config.strategy != "distill" or not teachers:
             return None
         return _joined(teachers)
+
+    def _teachers(self, kitchen: int) -> list[Teacher]:
+        """Return the teachers of every finished kitchen but ``kitchen`` that has one, in the config's order."""
+        return [m.teacher for m in self.earlier(kitchen) if m.teacher is not None]
 
     def learn(self, learner: DoubleDQN, buffer: ReplayBuffer, phase: int, rng: np.random.Generator) -> None:
         """Take one update of a phase with the strategy's batches, probing it every ``probe_interval`` updates.
@@ -220,8 +224,7 @@ class ContinualRecord:
             q = learner.online(torch.from_numpy(obs)).numpy()
         teacher = Teacher(obs, q)
         if self.config.distill_consolidate:
-            earlier = [m.teacher for m in self.earlier(kitchen) if m.teacher is not None]
-            steps, agreed = learner.hold(_joined([*earlier, teacher]), self.config.distill_consolidate)
+            steps, agreed = learner.hold(_joined([*self._teachers(kitchen), teacher]), self.config.distill_consolidate)
             self.held.append({"steps": steps, "held": agreed})
             if agreed and steps:
                 # The network that carries on, and is scored, is the one that held.
