@@ -111,7 +111,7 @@ class TrainConfig:
 
     obs_mode: str = "paper"
     """Observation vector: ``paper`` (255 floats, Algorithm 1), ``goal`` (301, adds heading, held type
-    and the current sub-goal) or ``egocentric`` (479, layout-invariant, in the robot's frame, with an
+    and the current sub-goal) or ``egocentric`` (493, layout-invariant, in the robot's frame, with an
     episode memory). ``multitask`` needs ``goal`` or ``egocentric``, since the task must be in the observation."""
 
     seed: int = 0

@@ -2,16 +2,17 @@
 tested zero-shot on held-out generated kitchens of another seed.
 
 For each observation mode and each N, it trains with the command line's multitask settings
-(`TUNED` + `MULTITASK` of `agent.config`) for a fixed total of episodes (split evenly over the N
-kitchens), then evaluates the kept greedy policy from each kitchen's fixed start on its N train
-kitchens and on the held-out ones. The planner only judges (the optimal length of each kitchen).
+(`TUNED` + `MULTITASK` of `agent.config`, but for the learning rate, ``--lr``, and the exploration
+decay, ``--eps-decay``) for a fixed total of episodes (split evenly over the N kitchens), then
+evaluates the kept greedy policy from each kitchen's fixed start on its N train kitchens and on the
+held-out ones. The planner only judges (the optimal length of each kitchen).
 Reported per task family: success (the task done with 0 failed actions) and the optimal-action
 ratio (optimal / actions on success, 0 otherwise), each with a seeded percentile bootstrap over
-kitchens. It writes ``results.json`` into ``--out`` and, with ``--plot``, the curve of held-out
-success against N.
+kitchens, and how each rollout ended (`OUTCOMES`). It writes ``results.json`` into ``--out`` and,
+with ``--plot``, the curve of held-out success against N.
 
-    python benchmarks/generalisation.py --ns 4,16 --modes goal,egocentric --episodes 800 \\
-        --test-count 40 --out runs/generalisation --plot docs/images/generalisation.png
+    python benchmarks/generalisation.py --ns 16,64 --modes egocentric --families close,medium \\
+        --out runs/generalisation --plot docs/images/generalisation.png
 
 Kitchens are generated once into ``--kitchens-dir`` (train seed and test seed apart) and reused.
 """
@@ -33,6 +34,17 @@ from agent.evaluate import evaluate_kitchens
 from agent.train import train
 
 SINGLE_GOAL = ("close", "medium", "far", "out-of-sight")
+OUTCOMES = ("success", "completed with fails", "ran out, 0 fails", "ran out, with fails")
+"""How a greedy rollout ended: "ran out, 0 fails" is 100 moves without finishing, a wander or a loop."""
+
+
+def outcome(row: dict[str, Any]) -> str:
+    """Return which of `OUTCOMES` a zero-shot row is."""
+    if row["success"]:
+        return OUTCOMES[0]
+    if row["completed"]:
+        return OUTCOMES[1]
+    return OUTCOMES[2] if row["fails"] == 0 else OUTCOMES[3]
 
 
 def bootstrap(values: list[float], rng: np.random.Generator, n: int = 2000) -> tuple[float, float, float]:
@@ -53,7 +65,8 @@ def summarise(rows: list[dict[str, Any]], families: dict[str, str], seed: int) -
         chosen = [r for r in rows if family == "all" or by_name[r["name"]] == family]
         out[family] = {"kitchens": len(chosen),
                        "success": bootstrap([float(r["success"]) for r in chosen], rng),
-                       "optimal_ratio": bootstrap([r["optimal_ratio"] for r in chosen], rng)}
+                       "optimal_ratio": bootstrap([r["optimal_ratio"] for r in chosen], rng),
+                       "outcomes": {o: sum(outcome(r) == o for r in chosen) for o in OUTCOMES}}
     return out
 
 
@@ -64,6 +77,7 @@ def run_point(mode: str, n: int, train_set: dict[str, str], test: dict[str, str]
     values = {**TUNED, **MULTITASK, "kitchens": tuple(train_set), "protocol": "multitask", "obs_mode": mode,
               "episodes": episodes, "until_optimal": False, "eval_interval": episodes, "seed": args.seed,
               "eps_decay": args.eps_decay, "checkpoint_interval": max(episodes, 1),
+              "lr": args.lr,
               "extra": {"benchmark": "generalisation"}}
     config = TrainConfig(**values)
     started = time.perf_counter()
@@ -117,14 +131,17 @@ def plot(results: list[dict], path: Path) -> None:
 def main() -> None:
     """Run the benchmark."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--ns", default="4,16", help="comma-separated N (default 4,16; the issue asks 4,16,64,256)")
-    p.add_argument("--modes", default="goal,egocentric")
+    p.add_argument("--ns", default="16,64", help="comma-separated N (default 16,64; the issue asks 4,16,64,256)")
+    p.add_argument("--modes", default="egocentric")
     p.add_argument("--families", default=",".join(SINGLE_GOAL))
     p.add_argument("--train-seed", type=int, default=100)
     p.add_argument("--test-seed", type=int, default=200)
-    p.add_argument("--test-count", type=int, default=40, help="held-out kitchens (the issue asks 200)")
-    p.add_argument("--episodes", type=int, default=800, help="total training episodes per point, split over N")
-    p.add_argument("--eps-decay", type=float, default=10_000.0, help="exploration decay constant, env steps")
+    p.add_argument("--test-count", type=int, default=200, help="held-out kitchens")
+    p.add_argument("--episodes", type=int, default=4800, help="total training episodes per point, split over N")
+    p.add_argument("--eps-decay", type=float, default=80_000.0, help="exploration decay constant, env steps")
+    # 5e-4, the bundled multitask setting, fell from 9 to 5 of 16 train kitchens as exploration faded
+    # (docs/generalisation.md); 1e-4 kept climbing.
+    p.add_argument("--lr", type=float, default=1e-4, help="learning rate (default 1e-4)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--kitchens-dir", default="runs/generalisation-kitchens")
     p.add_argument("--out", default="runs/generalisation")

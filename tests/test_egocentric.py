@@ -13,6 +13,7 @@ from kitchen_sim.core.mdp import OBS_MODES
 from kitchen_sim.core.vocabulary import TYPE_TO_IDX
 from kitchen_sim.env.encoding import (
     EGO_GOAL_OFFSET,
+    EGO_LAST_ACTION_OFFSET,
     EGO_LAST_GOAL_OFFSET,
     EGO_MARKOV_SIZE,
     EGO_PATCH_OFFSET,
@@ -20,6 +21,7 @@ from kitchen_sim.env.encoding import (
     EGO_SIZE,
     EGO_TYPE_ROW,
     EGO_VISITED_OFFSET,
+    EGO_VISITS_OFFSET,
     MEMORY_SIDE,
     index_table,
     obs_size,
@@ -73,17 +75,17 @@ def test_an_object_ahead_left_shows_at_its_offset_and_turns_with_the_robot(tmp_p
         # The apple stands 0.75 m along +x and 0.25 m along +y: 3 cells ahead, 1 to the left.
         np.testing.assert_array_equal(_row(obs, "Apple"), [1, 1, 3, 1])
         np.testing.assert_array_equal(obs[EGO_GOAL_OFFSET:EGO_MARKOV_SIZE], [1, 1, 3, 1, 1])
-        np.testing.assert_array_equal(obs[EGO_LAST_GOAL_OFFSET:], [1, 3, 1])
+        np.testing.assert_array_equal(obs[EGO_LAST_GOAL_OFFSET:EGO_LAST_ACTION_OFFSET], [1, 3, 1])
         assert env.observation_space.contains(obs)
         # Turned left (now facing +y), the apple is out of view; the memory has it 1 ahead, 3 to the right.
         obs, *_ = env.step(Actions.RotateLeft)
         np.testing.assert_array_equal(_row(obs, "Apple"), [0, 0, 0, 0])
         np.testing.assert_array_equal(obs[EGO_GOAL_OFFSET:EGO_MARKOV_SIZE], [0, 0, 0, 0, 0])
-        np.testing.assert_array_equal(obs[EGO_LAST_GOAL_OFFSET:], [1, 1, -3])
-        # Turned back, the same observation as at the start.
+        np.testing.assert_array_equal(obs[EGO_LAST_GOAL_OFFSET:EGO_LAST_ACTION_OFFSET], [1, 1, -3])
+        # Turned back, the same observation as at the start, but for the last action and the visits.
         again, *_ = env.step(Actions.RotateRight)
         first, _ = env.reset(seed=0)
-        np.testing.assert_array_equal(again, first)
+        np.testing.assert_array_equal(again[:EGO_LAST_ACTION_OFFSET], first[:EGO_LAST_ACTION_OFFSET])
     finally:
         env.close()
     # The same scene turned by 90 degrees (robot facing +y, the apple 3 ahead and 1 left of it) looks the same.
@@ -117,6 +119,35 @@ def test_patch_and_visited_memory(tmp_path: Path) -> None:
         assert obs[EGO_VISITED_OFFSET:EGO_SEEN_OFFSET].sum() == 1  # reset forgets the episode
     finally:
         env.close()
+
+
+def test_last_action_failure_and_visits_memory(tmp_path: Path) -> None:
+    for cache in (True, False):
+        env = KitchenEnv(str(_kitchen(tmp_path / "a.toml")), obs_mode="egocentric", cache=cache)
+        try:
+            def memory(obs: np.ndarray) -> tuple[list[int], float, float]:
+                last = obs[EGO_LAST_ACTION_OFFSET:EGO_VISITS_OFFSET]
+                return [int(a) for a in np.flatnonzero(last[:-1])], float(last[-1]), float(obs[EGO_VISITS_OFFSET])
+
+            obs, _ = env.reset(seed=0)
+            assert memory(obs) == ([], 0.0, 0.25)
+            # Back and forth between two cells: each return counts, up to four visits.
+            seen = []
+            for action in [Actions.MoveBack, Actions.MoveAhead] * 4:
+                obs, _, _, _, info = env.step(action)
+                assert not info["failed"]
+                seen.append(memory(obs))
+            assert seen[:4] == [([Actions.MoveBack], 0.0, 0.25), ([Actions.MoveAhead], 0.0, 0.5),
+                                ([Actions.MoveBack], 0.0, 0.5), ([Actions.MoveAhead], 0.0, 0.75)]
+            assert seen[-1] == ([Actions.MoveAhead], 0.0, 1.0)
+            # Nothing is in reach to drop: the failure shows, and the cell counts again.
+            obs, _, _, _, info = env.step(Actions.DropHandObject)
+            assert info["failed"]
+            assert memory(obs) == ([Actions.DropHandObject], 1.0, 1.0)
+            obs, _ = env.reset(seed=0)
+            assert memory(obs) == ([], 0.0, 0.25)
+        finally:
+            env.close()
 
 
 # The second case puts the apple's centre on a half cell and shifts by an odd number of cells, where

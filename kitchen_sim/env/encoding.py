@@ -10,7 +10,8 @@ cells ahead and to the left. Per type, the nearest visible object's offset, reac
 properties; a 5 x 5 occupancy patch from the world's collision answers; the held type; the sub-goal,
 and the nearest visible object of its type; and an episode memory (`EgoMemory`): a coarse
 egocentric map of cells visited and of where objects of the sub-goal's type were seen, and the
-offset of the last one seen. `index_table("egocentric")` names every index.
+offset of the last one seen; and the last action, whether it failed, and how often the robot has
+stood on its cell. `index_table("egocentric")` names every index.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from kitchen_sim.core.actions import INTERACTION_ACTIONS, Actions
+from kitchen_sim.core.actions import ACTIONS, INTERACTION_ACTIONS, Actions
 from kitchen_sim.core.mdp import OBS_MODES
 from kitchen_sim.core.visibility import HEADING_VECTORS
 from kitchen_sim.core.vocabulary import IDX_TO_PROPERTY, IDX_TO_TYPE, OBJECT_TYPES, PROPERTIES, TYPE_TO_IDX
@@ -73,7 +74,13 @@ EGO_VISITED_OFFSET = EGO_MARKOV_SIZE
 EGO_SEEN_OFFSET = EGO_VISITED_OFFSET + MEMORY_SIDE ** 2
 EGO_LAST_GOAL_OFFSET = EGO_SEEN_OFFSET + MEMORY_SIDE ** 2
 """Remembered sub-goal object: seen this episode, ahead, left (cells, from where it was last seen)."""
-EGO_SIZE = EGO_LAST_GOAL_OFFSET + 3
+EGO_LAST_ACTION_OFFSET = EGO_LAST_GOAL_OFFSET + 3
+"""The episode's last action, one-hot (all 0 before the first), then whether it failed."""
+EGO_VISITS_OFFSET = EGO_LAST_ACTION_OFFSET + len(ACTIONS) + 1
+"""How often the robot has stood on its cell this episode, this step included, over `MEMORY_VISITS`."""
+MEMORY_VISITS = 4
+"""Visits of a cell are counted up to this many."""
+EGO_SIZE = EGO_VISITS_OFFSET + 1
 
 
 class EgoSighting(NamedTuple):
@@ -175,20 +182,37 @@ def patch_offsets() -> list[tuple[int, int]]:
 class EgoMemory:
     """What the robot remembers of one episode, in world cells; `encode` turns it into the robot's frame.
 
-    It remembers the cells it stood on and, per type, the cells where it saw objects of that type
-    and the last such object seen (the nearest of its type at the last step one was in view).
+    It remembers the cells it stood on and how often, per type the cells where it saw objects of
+    that type and the last such object seen (the nearest of its type at the last step one was in
+    view), and the last action and whether it failed. The last two let a policy tell a step that
+    undoes the one before, or repeats a failure, from a first try: without them a greedy policy can
+    swing between two cells, or repeat a failed action, for the rest of the episode.
     """
 
     def __init__(self) -> None:
-        self.visited: set[tuple[int, int]] = set()
+        self.visited: dict[tuple[int, int], int] = {}
         self.seen: dict[str, set[tuple[int, int]]] = {}
         self.last_seen: dict[str, tuple[float, float]] = {}
+        self.last_action: int | None = None
+        self.last_failed = False
 
     def clear(self) -> None:
         """Forget the episode."""
         self.visited.clear()
         self.seen.clear()
         self.last_seen.clear()
+        self.last_action = None
+        self.last_failed = False
+
+    def acted(self, action: int, failed: bool) -> None:
+        """Remember the action just taken and whether it failed.
+
+        Args:
+            action: Its index.
+            failed: Whether it failed.
+        """
+        self.last_action = action
+        self.last_failed = failed
 
     def observe(self, cell: tuple[int, int], seen: Iterable[tuple[str, float, float, float]]) -> None:
         """Remember a step: the robot's cell and the objects in view.
@@ -198,7 +222,7 @@ class EgoMemory:
             seen: For each visible object (the held one left out): its type, its centre in (fractional)
                 world cells, and its distance in metres.
         """
-        self.visited.add(cell)
+        self.visited[cell] = self.visited.get(cell, 0) + 1
         nearest: dict[str, tuple[float, float, float]] = {}
         for otype, ci, cj, distance in seen:
             self.seen.setdefault(otype, set()).add((_nearest_cell(ci), _nearest_cell(cj)))
@@ -217,7 +241,8 @@ class EgoMemory:
 
         Returns:
             A float32 vector: the visited map, the sub-goal-type map (both `MEMORY_SIDE` squared, rows
-            from far ahead to far behind, columns from far left to far right) and the remembered sub-goal object.
+            from far ahead to far behind, columns from far left to far right), the remembered sub-goal
+            object, the last action and its failure, and the visits of ``cell``.
         """
         out = np.zeros(EGO_SIZE - EGO_MARKOV_SIZE, dtype=np.float32)
         side = MEMORY_SIDE ** 2
@@ -227,7 +252,12 @@ class EgoMemory:
             last = self.last_seen.get(goal_type)
             if last is not None:
                 ahead, left = robot_frame(last[0] - cell[0], last[1] - cell[1], heading)
-                out[2 * side:] = (1.0, _cells(ahead, MEMORY_RANGE), _cells(left, MEMORY_RANGE))
+                out[2 * side:2 * side + 3] = (1.0, _cells(ahead, MEMORY_RANGE), _cells(left, MEMORY_RANGE))
+        base = EGO_LAST_ACTION_OFFSET - EGO_MARKOV_SIZE
+        if self.last_action is not None:
+            out[base + self.last_action] = 1.0
+        out[base + len(ACTIONS)] = float(self.last_failed)
+        out[-1] = min(self.visited.get(cell, 0), MEMORY_VISITS) / MEMORY_VISITS
         return out
 
     @staticmethod
@@ -263,7 +293,8 @@ def obs_bounds(mode: str) -> tuple[np.ndarray, np.ndarray]:
             low[base + 2:base + 4], high[base + 2:base + 4] = -EGO_RANGE, EGO_RANGE
         low[EGO_GOAL_OFFSET + 2:EGO_GOAL_OFFSET + 4] = -EGO_RANGE
         high[EGO_GOAL_OFFSET + 2:EGO_GOAL_OFFSET + 4] = EGO_RANGE
-        low[EGO_LAST_GOAL_OFFSET + 1:], high[EGO_LAST_GOAL_OFFSET + 1:] = -MEMORY_RANGE, MEMORY_RANGE
+        low[EGO_LAST_GOAL_OFFSET + 1:EGO_LAST_GOAL_OFFSET + 3] = -MEMORY_RANGE
+        high[EGO_LAST_GOAL_OFFSET + 1:EGO_LAST_GOAL_OFFSET + 3] = MEMORY_RANGE
     else:
         low[PAPER_SIZE - 3:PAPER_SIZE] = (-POSITION_BOUND, -POSITION_BOUND, 0.0)
         high[PAPER_SIZE - 3:PAPER_SIZE] = (POSITION_BOUND, POSITION_BOUND, 3.0)
@@ -402,6 +433,10 @@ def _egocentric_table() -> list[tuple[int, str]]:
     rows += [(EGO_LAST_GOAL_OFFSET, "memory: a sub-goal-type object seen this episode"),
              (EGO_LAST_GOAL_OFFSET + 1, "memory: last seen sub-goal object, cells ahead (clipped to +-16)"),
              (EGO_LAST_GOAL_OFFSET + 2, "memory: last seen sub-goal object, cells left (clipped to +-16)")]
+    rows.extend((EGO_LAST_ACTION_OFFSET + k, f"memory: the last action was {a.name}") for k, a in enumerate(ACTIONS))
+    rows += [(EGO_LAST_ACTION_OFFSET + len(ACTIONS), "memory: the last action failed"),
+             (EGO_VISITS_OFFSET, f"memory: visits of the robot's cell this episode, over {MEMORY_VISITS} "
+              f"(counted up to {MEMORY_VISITS})")]
     return rows
 
 

@@ -125,7 +125,7 @@ class KitchenEnv(gymnasium.Env):
     | 277-282 | current sub-goal's action, one-hot over the six interaction actions | {0, 1} |
     | 283-300 | current sub-goal's object type, one-hot | {0, 1} |
 
-    ``obs_mode="egocentric"``, length 479, has no absolute coordinate or heading (the same along an
+    ``obs_mode="egocentric"``, length 493, has no absolute coordinate or heading (the same along an
     action sequence in two kitchens that differ by a translation of the whole layout):
 
     | index | meaning | range |
@@ -141,6 +141,8 @@ class KitchenEnv(gymnasium.Env):
     | 378-426 | memory: 7 x 7 blocks of 3 x 3 cells around the robot, visited this episode | {0, 1} |
     | 427-475 | memory: the blocks where objects of the sub-goal's type were seen this episode | {0, 1} |
     | 476-478 | memory: a sub-goal object seen this episode; the last one's offset ahead, left | {0, 1}, [-16, 16] |
+    | 479-490, 491 | memory: the last action, one-hot (all zero before the first); whether it failed | {0, 1} |
+    | 492 | memory: visits of the robot's cell this episode (this step included, up to 4), over 4 | [0, 1] |
 
     The memory is the episode's (``reset`` clears it): the env caches only the rest (see docs/mdp.md).
     `kitchen_sim.env.encoding.index_table(mode)` lists every index by name.
@@ -442,7 +444,7 @@ class KitchenEnv(gymnasium.Env):
         if self._steps is not None:
             hit = self._steps.get(key)
             if hit is not None:
-                return self._replay(hit)
+                return self._replay(hit, index)
         a = ACTIONS[index]
         before = self._shaping(self.world.percept()) if self.reward_mode == "potential" else 0.0
         outcome = self._act(index)
@@ -456,6 +458,8 @@ class KitchenEnv(gymnasium.Env):
         percept = self.world.percept()
         reward = self._reward(outcome, completed, percept, before)
         info = self._info(percept, outcome, a, completed)
+        if self._memory is not None:
+            self._memory.acted(index, not outcome.ok)
         obs = self._observe(percept)
         self._key = self._state_key()
         self._at = world.pose
@@ -464,8 +468,8 @@ class KitchenEnv(gymnasium.Env):
                                   done, info))
         return obs.copy(), reward, done, False, dict(info)
 
-    def _replay(self, transition: _Step) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Take a cached transition: the world goes where it led, and `step` returns what it returned."""
+    def _replay(self, transition: _Step, index: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Take a cached transition of action ``index``: the world goes where it led; return what `step` returned."""
         after, pose, obs, reward, terminated, info = transition
         world = self.world
         if after[_SIGNATURE] == world.signature:
@@ -477,6 +481,8 @@ class KitchenEnv(gymnasium.Env):
         self._at = pose
         if obs is None:
             # Egocentric: the memory part is this episode's, so the observation is made anew.
+            assert self._memory is not None
+            self._memory.acted(index, bool(info["failed"]))
             obs = self._observe(None)
         return obs.copy(), reward, terminated, False, dict(info)
 
